@@ -1,0 +1,1 @@
+# Benchmarks live in the relight driver (relight bench-lighting); see README.

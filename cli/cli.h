@@ -1,0 +1,38 @@
+/* Shared by the relight subcommands: argument helpers and error reporting. Each subcommand
+ * lives in cli/cmd_<name>.c and has the signature of wl_cmd_fn. */
+#ifndef RELIGHT_CLI_H
+#define RELIGHT_CLI_H
+
+#include <stddef.h>
+
+#include "wavelight.h"
+
+typedef int (*wl_cmd_fn)(int argc, char **argv);
+
+/* Exit codes: 0 success, 1 runtime failure (bad file, device error), 2 usage error. */
+enum { CLI_OK = 0, CLI_FAIL = 1, CLI_USAGE = 2 };
+
+/* Prints "relight: <what>: <message of ctx>" to stderr and returns CLI_FAIL. */
+int cli_fail(wl_context ctx, wl_result r, const char *what);
+/* Prints "relight <cmd>: <message>" and the usage hint to stderr, returns CLI_USAGE. */
+int cli_usage(const char *cmd, const char *usage, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+/* Parses an unsigned integer; returns 0 on success. */
+int cli_parse_uint(const char *s, unsigned long long max, unsigned long long *out);
+int cli_parse_double(const char *s, double *out);
+/* Terms: "K" (a count) or "P%" (a percentage of total), rounded to nearest, at least 0. */
+int cli_parse_terms(const char *s, size_t total, size_t *out);
+/* Creates the context for --device (NULL: $WAVELIGHT_DEVICE or device 0), printing errors. */
+int cli_context(const char *device, wl_context *out);
+
+int cmd_devices(int argc, char **argv);
+int cmd_env(int argc, char **argv);
+int cmd_approx(int argc, char **argv);
+int cmd_demo(int argc, char **argv);
+int cmd_bench_lighting(int argc, char **argv);
+
+#endif

@@ -1,0 +1,19 @@
+# Installs the library, its header, a CMake package (find_package(wavelight CONFIG) gives
+# wavelight::wavelight) and a pkg-config file.
+include(CMakePackageConfigHelpers)
+install(TARGETS wavelight EXPORT wavelightTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+  PUBLIC_HEADER DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS relight RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+set(WL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/wavelight)
+install(EXPORT wavelightTargets NAMESPACE wavelight:: DESTINATION ${WL_CMAKE_DIR})
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/wavelightConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/wavelightConfig.cmake INSTALL_DESTINATION ${WL_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/wavelightConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/wavelightConfig.cmake ${PROJECT_BINARY_DIR}/wavelightConfigVersion.cmake
+  DESTINATION ${WL_CMAKE_DIR})
+configure_file(${PROJECT_SOURCE_DIR}/cmake/wavelight.pc.in ${PROJECT_BINARY_DIR}/wavelight.pc @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/wavelight.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

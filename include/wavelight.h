@@ -1,0 +1,251 @@
+/* wavelight: all-frequency relighting with Haar wavelets on OpenCL devices.
+ * This is the whole public C API. Conventions (frames, lat-long mapping, cubemap faces,
+ * wavelet layout) are documented in docs/CONVENTIONS.md; the layers in docs/ARCHITECTURE.md. */
+#ifndef WAVELIGHT_H
+#define WAVELIGHT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#if defined(_WIN32) && defined(WL_SHARED_BUILD)
+#define WL_API __declspec(dllexport)
+#elif defined(__GNUC__)
+#define WL_API __attribute__((visibility("default")))
+#else
+#define WL_API
+#endif
+
+/* ---- Version ---------------------------------------------------------------------------- */
+
+#define WL_VERSION_MAJOR 0
+#define WL_VERSION_MINOR 1
+#define WL_VERSION_PATCH 0
+#define WL_VERSION_NUMBER (WL_VERSION_MAJOR * 10000 + WL_VERSION_MINOR * 100 + WL_VERSION_PATCH)
+
+WL_API unsigned wl_version_number(void);   /* WL_VERSION_NUMBER of the library actually linked */
+WL_API const char *wl_version_string(void); /* "MAJOR.MINOR.PATCH" */
+
+/* ---- Result codes ----------------------------------------------------------------------- */
+
+/* A plain int32 so that new codes never change the ABI; 0 is success. */
+typedef int32_t wl_result;
+
+enum {
+    WL_OK = 0,
+    WL_ERROR_INVALID_ARGUMENT = 1, /* a parameter is out of its documented range */
+    WL_ERROR_OUT_OF_MEMORY = 2,    /* host or device allocation failed */
+    WL_ERROR_IO = 3,               /* a file is missing, unreadable or unwritable */
+    WL_ERROR_BAD_DATA = 4,         /* a file or buffer holds data we refuse (shape, NaN, ...) */
+    WL_ERROR_NO_DEVICE = 5,        /* no OpenCL platform/device, or the selector matched none */
+    WL_ERROR_OPENCL = 6,           /* an OpenCL call failed; the message names it and its code */
+    WL_ERROR_KERNEL_BUILD = 7,     /* a kernel program failed to build; the message has the log */
+    WL_ERROR_UNSUPPORTED = 8       /* valid request the device or build cannot serve */
+};
+
+WL_API const char *wl_result_name(wl_result r); /* static string, e.g. "WL_ERROR_IO" */
+
+/* ---- Context: one OpenCL device, its queue, its built kernels, its last error ---------- */
+
+typedef struct wl_context_t *wl_context;
+
+typedef struct wl_context_options {
+    size_t size;          /* sizeof(wl_context_options); lets fields be added later */
+    const char *device;   /* NULL: $WAVELIGHT_DEVICE, else device 0. An index ("1") or a
+                             case-insensitive substring of "platform / device" names */
+} wl_context_options;
+
+#define WL_CONTEXT_OPTIONS_DEFAULT {sizeof(wl_context_options), NULL}
+
+/* Creates a context on the selected device. On failure *out is NULL and the reason is
+ * available from wl_last_error_message(NULL) on the same thread. */
+WL_API wl_result wl_context_create(const wl_context_options *opts, wl_context *out);
+WL_API void wl_context_retain(wl_context ctx);
+WL_API void wl_context_release(wl_context ctx); /* accepts NULL */
+
+/* The message of the last failed call on ctx ("" if none). With ctx == NULL: the last
+ * failure of wl_context_create or wl_enumerate_devices on this thread. Valid until the
+ * next failing call on the same context. */
+WL_API const char *wl_last_error_message(wl_context ctx);
+WL_API wl_result wl_last_error(wl_context ctx);
+WL_API void wl_clear_error(wl_context ctx);
+
+typedef struct wl_device_desc {
+    unsigned index;                /* the index a selector may name */
+    char platform[128];
+    char name[128];
+    char version[64];              /* "OpenCL 1.2 ..." */
+    int is_cpu;                    /* CL_DEVICE_TYPE_CPU */
+    unsigned compute_units;
+    uint64_t global_mem_bytes;
+    uint64_t local_mem_bytes;
+    size_t max_work_group_size;
+} wl_device_desc;
+
+/* Lists every device of every platform, in selector order. Writes at most cap entries,
+ * and the total number to *count. */
+WL_API wl_result wl_enumerate_devices(wl_device_desc *out, size_t cap, size_t *count);
+WL_API wl_result wl_context_device(wl_context ctx, wl_device_desc *out);
+
+/* ---- Cubemaps (host memory) ------------------------------------------------------------- */
+/* Six faces of n x n texels, n a power of two in [1, 512]. Data is RGB float, laid out
+ * face-major, then row (j, top to bottom), then column (i), channels interleaved:
+ * data[((face * n + j) * n + i) * 3 + c]. Face order +X, -X, +Y, -Y, +Z, -Z. */
+
+typedef struct wl_cubemap_t *wl_cubemap;
+
+#define WL_CUBE_MAX 512
+
+WL_API wl_result wl_cubemap_create(wl_context ctx, unsigned n, wl_cubemap *out); /* zeros */
+WL_API void wl_cubemap_release(wl_cubemap cube);                                  /* NULL ok */
+WL_API unsigned wl_cubemap_size(wl_cubemap cube);
+WL_API float *wl_cubemap_data(wl_cubemap cube);             /* 6*n*n*3 floats */
+WL_API size_t wl_cubemap_texel_count(wl_cubemap cube);      /* 6*n*n */
+
+/* Direction (need not be unit) to the texel that contains it. Returns WL_ERROR_INVALID_ARGUMENT
+ * for a zero or non-finite direction. */
+WL_API wl_result wl_cube_dir_to_texel(unsigned n, const float dir[3], unsigned *face,
+                                      unsigned *i, unsigned *j);
+/* Unit direction through the point (i + s, j + t) of a face, s, t in [0, 1]; 0.5 is the centre. */
+WL_API void wl_cube_texel_dir(unsigned n, unsigned face, unsigned i, unsigned j, double s,
+                              double t, double dir[3]);
+/* Exact solid angle of one texel, in steradians; the 6 n^2 texels sum to 4 pi. */
+WL_API double wl_cube_texel_solid_angle(unsigned n, unsigned i, unsigned j);
+
+/* Lat-long convention of Mitsuba 3's envmap emitter in its local frame (Y up):
+ * u = atan2(d.x, -d.z) / 2pi (wrapped to [0,1)), v = acos(d.y) / pi. */
+WL_API void wl_latlong_to_dir(double u, double v, double dir[3]);
+WL_API void wl_dir_to_latlong(const double dir[3], double *u, double *v);
+
+/* ---- Environment import and export ------------------------------------------------------ */
+
+typedef struct wl_env_options {
+    size_t size;   /* sizeof(wl_env_options) */
+    int clamp;     /* nonzero: replace NaN/Inf pixels by 0 (+Inf by the largest finite value)
+                      and report them, instead of failing */
+} wl_env_options;
+
+#define WL_ENV_OPTIONS_DEFAULT {sizeof(wl_env_options), 0}
+
+typedef struct wl_env_report {
+    unsigned width, height;       /* the source image */
+    unsigned channels;            /* channels in the file */
+    size_t negative_clamped;      /* pixel channels < 0 set to 0 */
+    size_t nonfinite_clamped;     /* NaN/Inf pixel channels replaced (only with clamp) */
+    double max_value;             /* largest finite value after clamping */
+} wl_env_report;
+
+/* Filters an RGB lat-long image (width = 2 * height, rows top to bottom) into an n x n cubemap:
+ * each texel holds the mean radiance over its solid angle of the image as Mitsuba interpolates it. */
+WL_API wl_result wl_cubemap_from_latlong(wl_context ctx, const float *rgb, unsigned width,
+                                         unsigned height, unsigned n, wl_cubemap *out);
+/* Reads .exr/.hdr (linear) or .png/.jpg (sRGB-decoded) through OpenImageIO, then filters as above.
+ * report may be NULL. */
+WL_API wl_result wl_cubemap_load_latlong(wl_context ctx, const char *path, unsigned n,
+                                         const wl_env_options *opts, wl_cubemap *out,
+                                         wl_env_report *report);
+/* Samples the cubemap (nearest texel) at the centres of a width x width/2 lat-long image. */
+WL_API wl_result wl_cubemap_to_latlong(wl_cubemap cube, unsigned width, float *rgb_out);
+/* Writes a lat-long image: linear EXR/HDR, or tone-mapped sRGB for .png/.jpg. The file appears
+ * complete or not at all. */
+WL_API wl_result wl_image_write(wl_context ctx, const char *path, const float *rgb,
+                                unsigned width, unsigned height, float exposure);
+WL_API wl_result wl_cubemap_save_latlong(wl_cubemap cube, const char *path, unsigned width);
+
+/* ---- Device buffers --------------------------------------------------------------------- */
+/* Memory on the context's device, for work that stays there between calls (batched transforms,
+ * benchmarks). Reads and writes block; kernels run asynchronously until wl_finish. */
+
+typedef struct wl_buffer_t *wl_buffer;
+
+WL_API wl_result wl_buffer_create(wl_context ctx, size_t bytes, wl_buffer *out);
+WL_API void wl_buffer_release(wl_buffer buf); /* NULL ok */
+WL_API size_t wl_buffer_size(wl_buffer buf);
+WL_API wl_result wl_buffer_write(wl_buffer buf, size_t offset, size_t bytes, const void *src);
+WL_API wl_result wl_buffer_read(wl_buffer buf, size_t offset, size_t bytes, void *dst);
+WL_API wl_result wl_finish(wl_context ctx); /* waits for all work queued on the context */
+
+/* ---- Haar wavelets on the device -------------------------------------------------------- */
+/* Orthonormal non-standard 2D Haar per face. A signal is 6 n^2 floats (face-major cubemap, one
+ * channel). Coefficient layout per face: index (y, x) in the usual pyramid ("Mallat") layout:
+ * (0,0) the scaling coefficient, then for each band size h = 1, 2, ..., n/2 three detail bands
+ * at (y, x + h), (y + h, x), (y + h, x + h), 0 <= x, y < h. Global index = face n^2 + y n + x. */
+
+/* Forward transform of `count` signals, in place, on host memory (upload, transform, download). */
+WL_API wl_result wl_haar_forward(wl_context ctx, unsigned n, size_t count, float *signals);
+WL_API wl_result wl_haar_inverse(wl_context ctx, unsigned n, size_t count, float *signals);
+/* The same on device buffers of count * 6 n^2 floats, out of place (in is left unchanged and
+ * may not alias out). Queued; wl_finish or a read waits for it. */
+WL_API wl_result wl_haar_forward_buffer(wl_context ctx, unsigned n, size_t count, wl_buffer in,
+                                        wl_buffer out);
+WL_API wl_result wl_haar_inverse_buffer(wl_context ctx, unsigned n, size_t count, wl_buffer in,
+                                        wl_buffer out);
+/* Support of coefficient `index` as a fraction of its face's area, in (0, 1]. */
+WL_API double wl_haar_support_area(unsigned n, uint32_t index);
+
+/* ---- Non-linear approximation of lighting ----------------------------------------------- */
+
+typedef enum wl_select_scheme {
+    WL_SELECT_MAGNITUDE = 0, /* |c| */
+    WL_SELECT_TRANSPORT = 1, /* |c| * w_i, w supplied by the caller (transport importance) */
+    WL_SELECT_AREA = 2       /* |c| * support area (wl_haar_support_area) */
+} wl_select_scheme;
+
+WL_API const char *wl_select_scheme_name(wl_select_scheme s);
+WL_API wl_result wl_select_scheme_parse(const char *name, wl_select_scheme *out);
+
+/* A sparse RGB lighting vector in the wavelet basis, ascending index. */
+typedef struct wl_sparse_light {
+    size_t count;      /* number of kept coefficients */
+    uint32_t *index;   /* count indices, ascending */
+    float *rgb;        /* count * 3 values */
+} wl_sparse_light;
+
+WL_API void wl_sparse_light_free(wl_sparse_light *s); /* frees the arrays, zeroes the struct */
+
+/* Wavelet lighting: forward Haar of the cubemap's three channels, then keeps exactly
+ * min(k, 6 n^2) coefficients of largest priority |c|_2 * weight (|c|_2 the Euclidean norm of
+ * the RGB coefficient), ties to the lower index. weights: 6 n^2 values for WL_SELECT_TRANSPORT,
+ * NULL otherwise. The result is the same on every device and work-group size. */
+WL_API wl_result wl_light_select(wl_context ctx, wl_cubemap env, size_t k,
+                                 wl_select_scheme scheme, const float *weights,
+                                 wl_sparse_light *out);
+/* The same steps kept on the device, for a sequence of frames: create once for a cube size,
+ * then per frame set the environment and select. The selection stays on the device (for the
+ * relighting product) until fetched. */
+typedef struct wl_lighting_t *wl_lighting;
+
+WL_API wl_result wl_lighting_create(wl_context ctx, unsigned n, wl_lighting *out);
+WL_API void wl_lighting_release(wl_lighting l); /* NULL ok */
+WL_API wl_result wl_lighting_set_env(wl_lighting l, wl_cubemap env);   /* upload + forward Haar */
+WL_API wl_result wl_lighting_select(wl_lighting l, size_t k, wl_select_scheme scheme,
+                                    const float *weights); /* queued, see wl_light_select */
+WL_API wl_result wl_lighting_get(wl_lighting l, wl_sparse_light *out); /* waits, downloads */
+
+/* Rebuilds a cubemap from sparse wavelet lighting (inverse Haar on the device). */
+WL_API wl_result wl_light_reconstruct(wl_context ctx, const wl_sparse_light *s, unsigned n,
+                                      wl_cubemap *out);
+/* Relative L2 error of approx against exact, weighted by texel solid angle, over all three
+ * channels: sqrt(sum w |a - e|^2 / sum w |e|^2), in double precision. 0 if both are zero. */
+WL_API wl_result wl_cubemap_rel_l2(wl_cubemap exact, wl_cubemap approx, double *out);
+
+/* ---- Diagnostics ------------------------------------------------------------------------ */
+
+/* Device memory bandwidth by a STREAM triad a[i] = b[i] + s c[i] over three buffers of `bytes`
+ * each, median over reps runs; counts 3 * bytes moved per run. */
+WL_API wl_result wl_measure_bandwidth(wl_context ctx, size_t bytes, unsigned reps, double *gbps);
+
+/* ---- Built-in environments ------------------------------------------------------------- */
+
+/* Procedural sky: a blue-to-white gradient with a ground, and a small sun of angular radius
+ * ~0.5 degrees and radiance ~1e4x the sky, written as a width x width/2 lat-long RGB image. */
+WL_API wl_result wl_procedural_sky(unsigned width, float *rgb_out);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* WAVELIGHT_H */

@@ -1,0 +1,44 @@
+# OpenCL C sources. Each file is one program; common.cl is prepended to every program.
+# They are embedded into the library at build time (cmake/EmbedKernels.cmake).
+set(WL_KERNEL_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/common.cl
+  ${CMAKE_CURRENT_SOURCE_DIR}/haar.cl
+  ${CMAKE_CURRENT_SOURCE_DIR}/select.cl
+  ${CMAKE_CURRENT_SOURCE_DIR}/diag.cl
+)
+set(WL_KERNELS_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/kernels_embedded.c)
+string(REPLACE ";" "|" _wl_sources_arg "${WL_KERNEL_SOURCES}")
+add_custom_command(
+  OUTPUT ${WL_KERNELS_EMBEDDED}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${WL_KERNELS_EMBEDDED} "-DSOURCES=${_wl_sources_arg}"
+          -P ${PROJECT_SOURCE_DIR}/cmake/EmbedKernels.cmake
+  DEPENDS ${WL_KERNEL_SOURCES} ${PROJECT_SOURCE_DIR}/cmake/EmbedKernels.cmake
+  COMMENT "Embedding OpenCL kernels" VERBATIM)
+add_custom_target(wl_kernels_embedded DEPENDS ${WL_KERNELS_EMBEDDED})
+set(WL_KERNELS_EMBEDDED ${WL_KERNELS_EMBEDDED} PARENT_SCOPE)
+
+# Offline syntax check (as darktable does): a kernel that does not compile fails the build,
+# not the first run. Uses clang's OpenCL front end with the default header; no code generated.
+if(WL_CHECK_KERNELS)
+  find_program(WL_CLANG NAMES clang clang-14 clang-15 clang-16)
+  if(WL_CLANG)
+    set(_stamps "")
+    foreach(src IN LISTS WL_KERNEL_SOURCES)
+      get_filename_component(name ${src} NAME_WE)
+      if(name STREQUAL "common")
+        continue()
+      endif()
+      set(stamp ${CMAKE_CURRENT_BINARY_DIR}/${name}.checked)
+      add_custom_command(OUTPUT ${stamp}
+        COMMAND ${WL_CLANG} -x cl -cl-std=CL1.2 -Xclang -finclude-default-header -fsyntax-only
+                -Werror -Wall -include ${CMAKE_CURRENT_SOURCE_DIR}/common.cl ${src}
+        COMMAND ${CMAKE_COMMAND} -E touch ${stamp}
+        DEPENDS ${src} ${CMAKE_CURRENT_SOURCE_DIR}/common.cl
+        COMMENT "Checking kernel ${name}.cl with clang" VERBATIM)
+      list(APPEND _stamps ${stamp})
+    endforeach()
+    add_custom_target(wl_kernels_check ALL DEPENDS ${_stamps})
+  else()
+    message(STATUS "clang not found: kernels are not checked offline")
+  endif()
+endif()

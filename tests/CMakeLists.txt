@@ -1,0 +1,44 @@
+# The ctest suite. Every test runs on the default OpenCL device (PoCL in CI) with a PoCL kernel
+# cache inside the build tree. Each area registers its tests in its own tests/<area>.cmake.
+set(WL_POCL_CACHE ${PROJECT_BINARY_DIR}/pocl-cache)
+file(MAKE_DIRECTORY ${WL_POCL_CACHE})
+set(WL_TEST_ENV "POCL_CACHE_DIR=${WL_POCL_CACHE}" "WL_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+    "WL_BINARY_DIR=${PROJECT_BINARY_DIR}" "ASAN_OPTIONS=detect_leaks=0")
+
+# wl_add_test(name SOURCES a.c ... [LABELS l ...] [ARGS ...])
+# Builds tests/<sources> into an executable linked with the library and the test helpers.
+function(wl_add_test name)
+  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LABELS;ARGS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE wavelight::wavelight m)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  wl_target_warnings(${name})
+  add_test(NAME ${name} COMMAND ${name} ${T_ARGS})
+  set(labels unit ${T_LABELS})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${WL_TEST_ENV}" LABELS "${labels}")
+  if(T_TIMEOUT)
+    set_tests_properties(${name} PROPERTIES TIMEOUT ${T_TIMEOUT})
+  endif()
+endfunction()
+
+# wl_add_cli_test(name [LABELS ...] COMMAND args...): runs the relight driver through
+# tests/run_cli.cmake, which also checks its exit code, output and files (see that script).
+function(wl_add_cli_test name)
+  cmake_parse_arguments(T "" "EXPECT_RC;EXPECT_OUT;EXPECT_ERR" "LABELS;COMMAND" ${ARGN})
+  if(NOT DEFINED T_EXPECT_RC)
+    set(T_EXPECT_RC 0)
+  endif()
+  add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -DRELIGHT=$<TARGET_FILE:relight>
+    "-DARGS=${T_COMMAND}" -DEXPECT_RC=${T_EXPECT_RC} "-DEXPECT_OUT=${T_EXPECT_OUT}"
+    "-DEXPECT_ERR=${T_EXPECT_ERR}" -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR}/cli-${name}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/run_cli.cmake)
+  set(labels cli ${T_LABELS})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${WL_TEST_ENV}" LABELS "${labels}")
+endfunction()
+
+include(api.cmake)
+include(cubemap.cmake)
+include(haar.cmake)
+include(select.cmake)
+include(real.cmake)
+include(install.cmake)

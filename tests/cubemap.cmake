@@ -1,0 +1,1 @@
+# tests for cubemap: being written

@@ -1,0 +1,1 @@
+# tests for haar: being written

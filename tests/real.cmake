@@ -1,0 +1,1 @@
+# tests for real: being written

@@ -1,0 +1,84 @@
+/* Minimal test helpers: CHECK macros that report file:line and keep going, a shared context,
+ * and double-precision helpers. Each test program returns nonzero if any check failed. */
+#ifndef WL_TEST_H
+#define WL_TEST_H
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "wavelight.h"
+
+static int wl_test_failures = 0;
+
+#define CHECK(cond)                                                                      \
+    do {                                                                                 \
+        if (!(cond)) {                                                                   \
+            fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond);     \
+            wl_test_failures++;                                                          \
+        }                                                                                \
+    } while (0)
+
+#define CHECK_NEAR(a, b, tol)                                                            \
+    do {                                                                                 \
+        double wl_a_ = (a), wl_b_ = (b);                                                 \
+        if (!(fabs(wl_a_ - wl_b_) <= (tol))) {                                           \
+            fprintf(stderr, "%s:%d: CHECK_NEAR failed: %s = %.9g, %s = %.9g, tol %.3g\n", \
+                    __FILE__, __LINE__, #a, wl_a_, #b, wl_b_, (double)(tol));            \
+            wl_test_failures++;                                                          \
+        }                                                                                \
+    } while (0)
+
+/* A call that must succeed; on failure prints the context's message and aborts the test. */
+#define CHECK_OK(ctx, call)                                                              \
+    do {                                                                                 \
+        wl_result wl_r_ = (call);                                                        \
+        if (wl_r_ != WL_OK) {                                                            \
+            fprintf(stderr, "%s:%d: %s returned %s: %s\n", __FILE__, __LINE__, #call,    \
+                    wl_result_name(wl_r_), wl_last_error_message(ctx));                  \
+            exit(1);                                                                     \
+        }                                                                                \
+    } while (0)
+
+#define CHECK_ERR(ctx, call, code)                                                       \
+    do {                                                                                 \
+        wl_result wl_r_ = (call);                                                        \
+        if (wl_r_ != (code)) {                                                           \
+            fprintf(stderr, "%s:%d: %s returned %s, expected %s (%s)\n", __FILE__,        \
+                    __LINE__, #call, wl_result_name(wl_r_), wl_result_name(code),        \
+                    wl_last_error_message(ctx));                                         \
+            wl_test_failures++;                                                          \
+        }                                                                                \
+    } while (0)
+
+static inline wl_context wl_test_context(void)
+{
+    wl_context ctx = NULL;
+    if (wl_context_create(NULL, &ctx) != WL_OK) {
+        fprintf(stderr, "cannot create a context: %s\n", wl_last_error_message(NULL));
+        exit(1);
+    }
+    return ctx;
+}
+
+static inline int wl_test_finish(const char *name)
+{
+    if (wl_test_failures)
+        fprintf(stderr, "%s: %d check(s) failed\n", name, wl_test_failures);
+    else
+        printf("%s: all checks passed\n", name);
+    return wl_test_failures ? 1 : 0;
+}
+
+/* Deterministic pseudo-random numbers in [0, 1) (xorshift64*), the same on every platform. */
+static inline double wl_test_rand(unsigned long long *state)
+{
+    unsigned long long x = *state;
+    x ^= x >> 12;
+    x ^= x << 25;
+    x ^= x >> 27;
+    *state = x;
+    return (double)((x * 2685821657736338717ULL) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+#endif

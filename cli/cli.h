@@ -28,6 +28,8 @@ int cli_parse_double(const char *s, double *out);
 int cli_parse_terms(const char *s, size_t total, size_t *out);
 /* Creates the context for --device (NULL: $WAVELIGHT_DEVICE or device 0), printing errors. */
 int cli_context(const char *device, wl_context *out);
+/* Prints the warnings a loaded environment's report carries (negatives clamped, NaN/Inf replaced). */
+void cli_env_warnings(const char *path, const wl_env_report *rep);
 
 int cmd_devices(int argc, char **argv);
 int cmd_env(int argc, char **argv);

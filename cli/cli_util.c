@@ -75,3 +75,12 @@ int cli_context(const char *device, wl_context *out)
     if (r != WL_OK) return cli_fail(NULL, r, "opening the OpenCL device");
     return CLI_OK;
 }
+
+/* Prints the warnings that loading left in the report (the library itself never prints). */
+void cli_env_warnings(const char *path, const wl_env_report *rep)
+{
+    if (rep->negative_clamped)
+        fprintf(stderr, "relight: warning: %s: clamped %zu negative values to 0\n", path, rep->negative_clamped);
+    if (rep->nonfinite_clamped)
+        fprintf(stderr, "relight: warning: %s: replaced %zu NaN/Inf values (--clamp)\n", path, rep->nonfinite_clamped);
+}

@@ -15,5 +15,8 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/wavelightConfigVersion.cm
   VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/wavelightConfig.cmake ${PROJECT_BINARY_DIR}/wavelightConfigVersion.cmake
   DESTINATION ${WL_CMAKE_DIR})
+# The .pc file finds its prefix from its own location, so an installed tree can be moved.
+file(RELATIVE_PATH WL_PC_TO_PREFIX /root/${CMAKE_INSTALL_LIBDIR}/pkgconfig /root)
+string(REGEX REPLACE "/$" "" WL_PC_TO_PREFIX "${WL_PC_TO_PREFIX}")
 configure_file(${PROJECT_SOURCE_DIR}/cmake/wavelight.pc.in ${PROJECT_BINARY_DIR}/wavelight.pc @ONLY)
 install(FILES ${PROJECT_BINARY_DIR}/wavelight.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -209,7 +209,9 @@ WL_API void wl_sparse_light_free(wl_sparse_light *s); /* frees the arrays, zeroe
 /* Wavelet lighting: forward Haar of the cubemap's three channels, then keeps exactly
  * min(k, 6 n^2) coefficients of largest priority |c|_2 * weight (|c|_2 the Euclidean norm of
  * the RGB coefficient), ties to the lower index. weights: 6 n^2 values for WL_SELECT_TRANSPORT,
- * NULL otherwise. The result is the same on every device and work-group size. */
+ * NULL otherwise. Ranking uses the square of the priority, ((r r + g g) + b b)(w w), evaluated
+ * in float with correctly rounded operations only (no sqrt, no contraction), so the result is
+ * bit-identical on every device and work-group size. */
 WL_API wl_result wl_light_select(wl_context ctx, wl_cubemap env, size_t k,
                                  wl_select_scheme scheme, const float *weights,
                                  wl_sparse_light *out);
@@ -225,6 +227,12 @@ WL_API wl_result wl_lighting_select(wl_lighting l, size_t k, wl_select_scheme sc
                                     const float *weights); /* queued, see wl_light_select */
 WL_API wl_result wl_lighting_get(wl_lighting l, wl_sparse_light *out); /* waits, downloads */
 
+/* Transport importance of an unoccluded white diffuse receiver with the given normal (world
+ * frame, need not be unit), for WL_SELECT_TRANSPORT when there is no scene: the receiver's
+ * transport row max(0, n.d) dOmega / pi over the texels, Haar-transformed on the device;
+ * weights[i] = |T_i|, 6 n^2 values. */
+WL_API wl_result wl_receiver_importance(wl_context ctx, unsigned n, const double normal[3],
+                                        float *weights);
 /* Rebuilds a cubemap from sparse wavelet lighting (inverse Haar on the device). */
 WL_API wl_result wl_light_reconstruct(wl_context ctx, const wl_sparse_light *s, unsigned n,
                                       wl_cubemap *out);
@@ -243,6 +251,95 @@ WL_API wl_result wl_measure_bandwidth(wl_context ctx, size_t bytes, unsigned rep
 /* Procedural sky: a blue-to-white gradient with a ground, and a small sun of angular radius
  * ~0.5 degrees and radiance ~1e4x the sky, written as a width x width/2 lat-long RGB image. */
 WL_API wl_result wl_procedural_sky(unsigned width, float *rgb_out);
+
+/* ---- Scenes ---------------------------------------------------------------------------- */
+/* A subset of Mitsuba 3's XML scene format, read with Mitsuba 3's semantics: perspective sensor
+ * + hdrfilm; obj, ply, rectangle, cube and sphere shapes;
+ * diffuse, twosided and roughconductor bsdfs; envmap and constant emitters. Elements that would
+ * change the image but are not supported fail the load; ones that would not (integrator, sampler,
+ * rfilter) are ignored and leave a note. The library never prints: read the notes. */
+
+typedef struct wl_scene_t *wl_scene;
+
+typedef struct wl_define {
+    const char *name;  /* without the '$' */
+    const char *value;
+} wl_define;
+
+typedef struct wl_scene_options {
+    size_t size;               /* sizeof(wl_scene_options) */
+    const wl_define *defines;  /* like mitsuba -D name=value: take precedence over <default> */
+    size_t define_count;
+    double sphere_max_error;   /* sphere tessellation: max distance to the true sphere, relative
+                                  to the radius, in [1e-6, 0.5]; 0 means 1e-3 */
+} wl_scene_options;
+
+#define WL_SCENE_OPTIONS_DEFAULT {sizeof(wl_scene_options), NULL, 0, 0.0}
+
+/* Loads a scene file; relative file names in it resolve against its folder, then the current
+ * folder, as Mitsuba does. opts may be NULL. On failure *out is NULL and the message names the
+ * file, and the element and line where there is one. */
+WL_API wl_result wl_scene_load(wl_context ctx, const char *path, const wl_scene_options *opts,
+                               wl_scene *out);
+WL_API void wl_scene_release(wl_scene scene); /* NULL ok */
+
+enum {
+    WL_SCENE_EMITTER_NONE = 0,
+    WL_SCENE_EMITTER_ENVMAP = 1,
+    WL_SCENE_EMITTER_CONSTANT = 2
+};
+
+typedef struct wl_scene_info {
+    size_t size;                 /* sizeof(wl_scene_info), set by the caller */
+    unsigned width, height;      /* film */
+    double fov_x_degrees;        /* horizontal field of view after fov_axis */
+    size_t shape_count, material_count, vertex_count, triangle_count;
+    int32_t emitter;             /* WL_SCENE_EMITTER_* */
+    const char *envmap_path;     /* absolute; NULL unless envmap. Lives as long as the scene */
+    double envmap_scale;
+    double envmap_to_world[16];  /* row-major, column vectors; identity unless envmap */
+    double constant_radiance[3];
+} wl_scene_info;
+
+WL_API wl_result wl_scene_get_info(wl_scene scene, wl_scene_info *out);
+WL_API size_t wl_scene_note_count(wl_scene scene);
+WL_API const char *wl_scene_note(wl_scene scene, size_t i); /* NULL past the end */
+
+/* World-space geometry, all shapes concatenated; pointers live as long as the scene.
+ * Geometric normal of a triangle: normalize(cross(p1 - p0, p2 - p0)) (flip_normals applied);
+ * shading normal: the normalised barycentric blend of the vertex normals. */
+typedef struct wl_scene_geometry {
+    size_t vertex_count, triangle_count;
+    const float *positions;        /* 3 per vertex */
+    const float *normals;          /* 3 per vertex, unit */
+    const uint32_t *indices;       /* 3 per triangle */
+    const uint32_t *triangle_shape;/* per triangle */
+} wl_scene_geometry;
+
+WL_API wl_result wl_scene_get_geometry(wl_scene scene, wl_scene_geometry *out);
+
+typedef struct wl_scene_shape {
+    const char *id;                /* XML id or "" */
+    const char *type;              /* "obj", "ply", "rectangle", "cube", "sphere" */
+    uint32_t material;
+    uint32_t first_triangle, triangle_count;
+    uint32_t first_vertex, vertex_count;
+    double chord_error;            /* sphere: achieved max error relative to the radius */
+} wl_scene_shape;
+
+WL_API wl_result wl_scene_get_shape(wl_scene scene, size_t index, wl_scene_shape *out);
+
+/* Mitsuba's BSDF::eval for material `material`: f(wi, wo) cos(theta_o), wi towards the viewer,
+ * wo towards the light, n the unit shading normal, all world-space unit vectors. */
+WL_API wl_result wl_scene_eval_bsdf(wl_scene scene, size_t material, const double n[3],
+                                    const double wi[3], const double wo[3], double rgb[3]);
+
+/* The camera ray through film position (px, py) in pixels, (0, 0) the top-left corner of the
+ * film and (width, height) the bottom-right, exactly as Mitsuba's perspective sensor's
+ * sample_ray with position_sample = (px / width, py / height): dir is unit, and origin lies on
+ * the near clip plane (camera position + dir * near_clip / cos), as Mitsuba starts its rays. */
+WL_API wl_result wl_scene_camera_ray(wl_scene scene, double px, double py, double origin[3],
+                                     double dir[3]);
 
 #ifdef __cplusplus
 }

@@ -10,6 +10,7 @@ add_library(wavelight SHARED
   haar.c
   select.c
   sky.c
+  importance.c
   ${WL_KERNELS_EMBEDDED}
 )
 add_dependencies(wavelight wl_kernels_embedded)

@@ -155,13 +155,26 @@ static wl_result list_devices(device_entry *out, unsigned *count)
     return WL_OK;
 }
 
+/* Copies an info string, truncated to the field (OpenCL refuses a short buffer outright, and
+ * PoCL's version string runs past 100 characters). */
+static void info_string(cl_platform_id p, cl_device_id d, cl_uint what, char *dst, size_t cap)
+{
+    char tmp[1024] = "";
+    if (p)
+        clGetPlatformInfo(p, what, sizeof tmp - 1, tmp, NULL);
+    else
+        clGetDeviceInfo(d, what, sizeof tmp - 1, tmp, NULL);
+    tmp[sizeof tmp - 1] = 0;
+    snprintf(dst, cap, "%s", tmp);
+}
+
 static void describe(const device_entry *e, unsigned index, wl_device_desc *d)
 {
     memset(d, 0, sizeof *d);
     d->index = index;
-    clGetPlatformInfo(e->platform, CL_PLATFORM_NAME, sizeof d->platform - 1, d->platform, NULL);
-    clGetDeviceInfo(e->device, CL_DEVICE_NAME, sizeof d->name - 1, d->name, NULL);
-    clGetDeviceInfo(e->device, CL_DEVICE_VERSION, sizeof d->version - 1, d->version, NULL);
+    info_string(e->platform, NULL, CL_PLATFORM_NAME, d->platform, sizeof d->platform);
+    info_string(NULL, e->device, CL_DEVICE_NAME, d->name, sizeof d->name);
+    info_string(NULL, e->device, CL_DEVICE_VERSION, d->version, sizeof d->version);
     cl_device_type type = 0;
     clGetDeviceInfo(e->device, CL_DEVICE_TYPE, sizeof type, &type, NULL);
     d->is_cpu = (type & CL_DEVICE_TYPE_CPU) != 0;

@@ -16,6 +16,7 @@ extern "C" {
 #define WL_MAX_PROGRAMS 16
 #define WL_MAX_KERNELS 64
 #define WL_MESSAGE_MAX 8192
+#define WL_PI 3.14159265358979323846
 
 typedef struct wl_kernel_slot {
     const char *name;   /* static string */
@@ -98,6 +99,22 @@ wl_result wl_haar_inverse_mem(wl_context ctx, unsigned n, size_t count, cl_mem i
                               size_t out_signal_stride, size_t out_elem_stride);
 /* Releases the context's Haar scratch buffers (called by wl_context_release). */
 void wl_haar_release_scratch(wl_context ctx);
+
+/* ---- Cubemaps (lib/cubemap.c) ---- */
+struct wl_cubemap_t {
+    wl_context ctx; /* retained: errors about the cube go here */
+    unsigned n;
+    float *data;    /* 6 n^2 RGB texels, layout of wavelight.h */
+};
+/* Unnormalised direction through face coordinates (a, b) in [-1, 1]^2, a along the column i,
+ * b along the row j (docs/CONVENTIONS.md). */
+void wl_cube_face_point(unsigned face, double a, double b, double dir[3]);
+
+/* ---- Lighting selection on the device (lib/select.c) ---- */
+/* The last selection of l, still on the device: *count indices (uint, ascending) in *index and
+ * *count RGB triples (interleaved floats) in *rgb. Produced by work queued on the context's queue,
+ * so kernels queued after it see it; valid until the next select or set_env on l. */
+wl_result wl_lighting_device_selection(wl_lighting l, cl_mem *index, cl_mem *rgb, size_t *count);
 
 /* Validates a cube size: a power of two in [1, WL_CUBE_MAX]. */
 wl_result wl_check_cube_size(wl_context ctx, unsigned n);

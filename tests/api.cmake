@@ -13,4 +13,4 @@ set_tests_properties(test_cxx_compliance PROPERTIES LABELS "unit;api")
 
 wl_add_cli_test(cli_devices COMMAND devices EXPECT_OUT "platform: .*\\[0\\]")
 wl_add_cli_test(cli_bad_command COMMAND frobnicate EXPECT_RC 2 EXPECT_ERR "unknown command")
-wl_add_cli_test(cli_bad_device COMMAND approx x.exr --device nosuchdev EXPECT_RC 1 EXPECT_ERR "nosuchdev")
+wl_add_cli_test(cli_bad_device COMMAND approx x.exr --cube 4 --terms 1 --device nosuchdev EXPECT_RC 1 EXPECT_ERR "nosuchdev")

@@ -1,0 +1,31 @@
+# Real-data check for one HDRI: the lighting error of the non-linear wavelet approximation at
+# 0.1%, 1% and 10% of the terms, under each selection scheme, is finite, below 1 and falls as
+# the number of terms grows. -DRELIGHT=<relight> -DHDRI=<file.exr> -DCUBE=<n>
+if(NOT EXISTS "${HDRI}")
+  message(FATAL_ERROR "${HDRI} is missing: run data/fetch.sh (tools/setup.sh does)")
+endif()
+foreach(scheme magnitude transport area)
+  set(prev 2)
+  set(line "")
+  foreach(share 0.1% 1% 10%)
+    execute_process(COMMAND ${RELIGHT} approx ${HDRI} --cube ${CUBE} --terms ${share} --select ${scheme}
+      RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+    if(NOT rc EQUAL 0)
+      message(FATAL_ERROR "relight approx failed (${rc}):\n${out}\n${err}")
+    endif()
+    if(NOT out MATCHES "lighting_rel_l2=([0-9.eE+-]+)\n?$")
+      message(FATAL_ERROR "no lighting_rel_l2 as the last line:\n${out}")
+    endif()
+    set(e ${CMAKE_MATCH_1})
+    string(APPEND line " ${share}: ${e}")
+    # CMake compares numbers as doubles with LESS; NaN and inf would fail these.
+    if(NOT e GREATER_EQUAL 0 OR NOT e LESS 1)
+      message(FATAL_ERROR "${scheme} at ${share}: error ${e} is not in [0, 1)")
+    endif()
+    if(NOT e LESS prev)
+      message(FATAL_ERROR "${scheme}: error ${e} at ${share} does not fall below ${prev}")
+    endif()
+    set(prev ${e})
+  endforeach()
+  message("${HDRI} ${scheme}:${line}")
+endforeach()

@@ -208,3 +208,42 @@ __kernel void wl_haar_inv8(WL_INV_ARGS)
     wl_haar_inv_level8(l4, r, face + (size_t)(4 * ty) * n + 4 * tx, n, m >> 1);
     WL_INV_EPILOGUE(8)
 }
+
+/* Forward pass for contiguous input (element stride 1), two levels: one work-item owns a strip
+ * of four rows of a face and walks it eight columns at a time. On CPUs this streams at close to
+ * memory speed, where one tile per work-item is bound by per-item overhead; the arithmetic is
+ * that of wl_haar_fwd4, so both paths give bit-identical coefficients. Needs m >= 8. */
+__kernel void wl_haar_fwd_strip4(WL_FWD_ARGS)
+{
+    uint g = (uint)get_global_id(0);
+    if (g >= tiles) return;
+    uint q = m >> 2, h = m >> 1;
+    uint sf = g / q, y = g - sf * q;
+    uint s = sf / WL_FACES, f = sf - s * WL_FACES;
+    const __global float *r = src + s * src_sig + (ulong)f * m * m + (ulong)(4 * y) * m;
+    __global float *face = coef + (ulong)sf * n * n;
+    __global float *lo = dst + s * dst_sig + f * dst_face + (ulong)y * dst_row;
+    uint y1 = 2 * y;
+    __global float *h0 = face + (ulong)y1 * n + h, *v0 = face + (ulong)(y1 + h) * n;
+    __global float *h2 = face + (ulong)y * n + q, *v2 = face + (ulong)(y + q) * n;
+    for (uint x = 0; x < q; x += 2) {
+        float8 A = vload8(0, r + 4 * x), B = vload8(0, r + m + 4 * x);
+        float8 C = vload8(0, r + 2 * m + 4 * x), D = vload8(0, r + 3 * m + 4 * x);
+        float4 s1 = A.even + A.odd, d1 = A.even - A.odd, s2 = B.even + B.odd, d2 = B.even - B.odd;
+        float4 s3 = C.even + C.odd, d3 = C.even - C.odd, s4 = D.even + D.odd, d4 = D.even - D.odd;
+        uint x1 = 2 * x;
+        vstore4((d1 + d2) * 0.5f, 0, h0 + x1);
+        vstore4((s1 - s2) * 0.5f, 0, v0 + x1);
+        vstore4((d1 - d2) * 0.5f, 0, v0 + h + x1);
+        vstore4((d3 + d4) * 0.5f, 0, h0 + n + x1);
+        vstore4((s3 - s4) * 0.5f, 0, v0 + n + x1);
+        vstore4((d3 - d4) * 0.5f, 0, v0 + n + h + x1);
+        float4 l0 = (s1 + s2) * 0.5f, l1 = (s3 + s4) * 0.5f;
+        float2 t1 = l0.even + l0.odd, e1 = l0.even - l0.odd;
+        float2 t2 = l1.even + l1.odd, e2 = l1.even - l1.odd;
+        vstore2((e1 + e2) * 0.5f, 0, h2 + x);
+        vstore2((t1 - t2) * 0.5f, 0, v2 + x);
+        vstore2((e1 - e2) * 0.5f, 0, v2 + q + x);
+        vstore2((t1 + t2) * 0.5f, 0, lo + x);
+    }
+}

@@ -155,8 +155,14 @@ wl_result wl_haar_forward_mem(wl_context ctx, unsigned n, size_t count, cl_mem i
     WL_CHECK(check_strided(ctx, fn, "input", in, n, count, in_signal_stride, in_elem_stride, 0));
     WL_CHECK(check_strided(ctx, fn, "output", out, n, count, (size_t)WL_FACES * n * n, 1, 1));
 
-    unsigned levels[WL_HAAR_MAX_PASSES];
-    unsigned passes = plan_passes(n, levels);
+    /* Contiguous input (transport rows) starts with the two-level strip kernel, the pass that
+     * moves the whole batch; interleaved input (lighting) and the small low-pass images that
+     * follow use tiles, which need fewer launches. */
+    int strip = in_elem_stride == 1 && n >= 8;
+    unsigned levels[WL_HAAR_MAX_PASSES + 1];
+    unsigned passes = 0;
+    if (strip) levels[passes++] = 2;
+    passes += plan_passes(strip ? n >> 2 : n, levels + passes);
     size_t need[2] = {0, 0};
     unsigned m = n;
     for (unsigned p = 0; p + 1 < passes; p++) {
@@ -170,7 +176,8 @@ wl_result wl_haar_forward_mem(wl_context ctx, unsigned n, size_t count, cl_mem i
     m = n;
     for (unsigned p = 0; p < passes; p++) {
         cl_kernel k;
-        const char *name = fwd_names[levels[p]];
+        int use_strip = strip && p == 0;
+        const char *name = use_strip ? "wl_haar_fwd_strip4" : fwd_names[levels[p]];
         WL_CHECK(wl_get_kernel(ctx, "haar", name, &k));
         unsigned mo = m >> levels[p];
         cl_mem src = p == 0 ? in : ctx->haar_scratch[(p - 1) % 2];
@@ -182,7 +189,8 @@ wl_result wl_haar_forward_mem(wl_context ctx, unsigned n, size_t count, cl_mem i
         cl_ulong dst_face = last ? (cl_ulong)n * n : (cl_ulong)mo * mo;
         cl_uint dst_row = last ? n : mo;
         cl_uint cm = m, lt = log2u(mo);
-        cl_uint tiles = (cl_uint)(count * WL_FACES * mo * mo);
+        /* Tiles: one work-item per output texel; strip: one per four input rows of a face. */
+        cl_uint tiles = (cl_uint)(count * WL_FACES * (use_strip ? m / 4 : mo * mo));
         WL_CHECK(wl_set_args(ctx, k, name, 12, sizeof(cl_mem), &src, sizeof src_sig, &src_sig,
                              sizeof src_elem, &src_elem, sizeof cm, &cm, sizeof(cl_mem), &out,
                              sizeof cn, &cn, sizeof(cl_mem), &dst, sizeof dst_sig, &dst_sig,

@@ -21,5 +21,13 @@ fi
 
 bash "$root/data/fetch.sh"
 
-cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release "$@"
+# Python tools (Mitsuba 3 for ground truth, matplotlib for reports) in one venv (.venv) that every build shares.
+venv=$root/.venv
+if ! "$venv/bin/python" -c "import mitsuba, numpy, matplotlib" 2>/dev/null; then
+  echo "setup: installing tools/python-requirements.txt into $venv"
+  /usr/bin/python3 -m venv "$venv" # Debian's Python, as on a fresh machine
+  "$venv/bin/pip" install -q --disable-pip-version-check -r "$root/tools/python-requirements.txt"
+fi
+
+cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DWL_PYTHON="$venv/bin/python" "$@"
 cmake --build "$build" -j"$(nproc)"

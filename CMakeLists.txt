@@ -16,6 +16,7 @@ endif()
 option(WL_WERROR "Treat warnings in wavelight's own code as errors" ON)
 option(WL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(WL_BUILD_TESTS "Build the ctest suite" ON)
+set(WL_PYTHON "" CACHE FILEPATH "Python with mitsuba, numpy and matplotlib (tools/setup.sh makes one)")
 option(WL_CHECK_KERNELS "Compile every kernels/*.cl offline with clang at build time" ON)
 
 set(CMAKE_C_STANDARD 11)
@@ -39,6 +40,9 @@ find_package(OpenCL REQUIRED)
 # OpenCV's headers are installed; its pkg-config file has no such problem.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+# Scene loading: expat parses Mitsuba XML, Assimp reads OBJ/PLY meshes.
+pkg_check_modules(EXPAT REQUIRED IMPORTED_TARGET expat)
+pkg_check_modules(ASSIMP REQUIRED IMPORTED_TARGET assimp)
 find_package(Threads REQUIRED)
 
 add_subdirectory(kernels)

@@ -4,6 +4,7 @@
 #define RELIGHT_CLI_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "wavelight.h"
 
@@ -31,10 +32,30 @@ int cli_context(const char *device, wl_context *out);
 /* Prints the warnings a loaded environment's report carries (negatives clamped, NaN/Inf replaced). */
 void cli_env_warnings(const char *path, const wl_env_report *rep);
 
+/* A progress bar with rate and ETA on stderr, drawn only when stderr is a terminal, for the
+ * library's wl_progress_fn. Init also makes SIGINT and SIGTERM stop the run at the next callback
+ * (the library then returns WL_ERROR_CANCELLED and keeps what can be resumed). */
+typedef struct cli_progress {
+    int tty, drawn;
+    double t0;
+    uint64_t first; /* rows already done at the first call (a resumed run) */
+} cli_progress;
+
+void cli_progress_init(cli_progress *p);
+int cli_progress_cb(void *user, uint64_t done, uint64_t total);
+void cli_progress_end(cli_progress *p); /* ends the bar's line */
+int cli_interrupted(void);
+
 int cmd_devices(int argc, char **argv);
 int cmd_env(int argc, char **argv);
 int cmd_approx(int argc, char **argv);
 int cmd_demo(int argc, char **argv);
 int cmd_bench_lighting(int argc, char **argv);
+int cmd_info(int argc, char **argv);
+int cmd_render(int argc, char **argv);
+int cmd_bench(int argc, char **argv);
+int cmd_bench_sh(int argc, char **argv);
+int cmd_precompute(int argc, char **argv);
+int cmd_reference(int argc, char **argv);
 
 #endif

@@ -1,10 +1,14 @@
 /* Argument parsing and error printing shared by the relight subcommands. */
+#define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <math.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "cli.h"
 
@@ -83,4 +87,75 @@ void cli_env_warnings(const char *path, const wl_env_report *rep)
         fprintf(stderr, "relight: warning: %s: clamped %zu negative values to 0\n", path, rep->negative_clamped);
     if (rep->nonfinite_clamped)
         fprintf(stderr, "relight: warning: %s: replaced %zu NaN/Inf values (--clamp)\n", path, rep->nonfinite_clamped);
+}
+
+static volatile sig_atomic_t interrupted = 0;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    interrupted = 1;
+}
+
+int cli_interrupted(void) { return interrupted; }
+
+static double mono_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void fmt_time(double s, char *out, size_t cap)
+{
+    if (!(s >= 0) || s > 1e7) {
+        snprintf(out, cap, "--");
+        return;
+    }
+    unsigned long t = (unsigned long)(s + 0.5);
+    if (t >= 3600)
+        snprintf(out, cap, "%luh%02lum", t / 3600, t / 60 % 60);
+    else
+        snprintf(out, cap, "%lum%02lus", t / 60, t % 60);
+}
+
+void cli_progress_init(cli_progress *p)
+{
+    memset(p, 0, sizeof *p);
+    p->tty = isatty(2);
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+}
+
+int cli_progress_cb(void *user, uint64_t done, uint64_t total)
+{
+    cli_progress *p = user;
+    if (p->t0 == 0) {
+        p->t0 = mono_s();
+        p->first = done;
+    }
+    if (p->tty) {
+        double el = mono_s() - p->t0, rate = el > 0 ? (double)(done - p->first) / el : 0;
+        double frac = total ? (double)done / (double)total : 1.0;
+        char eta[32], bar[31];
+        fmt_time(rate > 0 ? (double)(total - done) / rate : -1, eta, sizeof eta);
+        int fill = (int)(frac * 30);
+        for (int i = 0; i < 30; i++) bar[i] = i < fill ? '#' : '.';
+        bar[30] = 0;
+        fprintf(stderr, "\r[%s] %5.1f%%  %llu/%llu rows  %.0f rows/s  ETA %s  ", bar, 100 * frac,
+                (unsigned long long)done, (unsigned long long)total, rate, eta);
+        fflush(stderr);
+        p->drawn = 1;
+    }
+    return interrupted;
+}
+
+void cli_progress_end(cli_progress *p)
+{
+    if (p->drawn) fputc('\n', stderr);
+    p->drawn = 0;
 }

@@ -14,8 +14,14 @@ static const command commands[] = {
     {"demo", cmd_demo, "approximate a built-in sky with 0.1% and 1% of its wavelet terms"},
     {"devices", cmd_devices, "list OpenCL platforms and devices"},
     {"env", cmd_env, "filter a lat-long HDR image into a cubemap, write it back as lat-long"},
-    {"approx", cmd_approx, "non-linear wavelet approximation of an environment, with its error"},
+    {"approx", cmd_approx, "wavelet, SH or linear-wavelet approximation of an environment, with its error"},
     {"bench-lighting", cmd_bench_lighting, "benchmark: lighting transform + selection, bandwidth"},
+    {"render", cmd_render, "relight a precomputed transport under an environment (one frame)"},
+    {"bench", cmd_bench, "benchmark: speed against error of sparse relighting, with baselines"},
+    {"info", cmd_info, "what a .wlt transport file holds, and its sparsity"},
+    {"bench-sh", cmd_bench_sh, "benchmark: SH projection of a cubemap against bandwidth"},
+    {"precompute", cmd_precompute, "ray-trace a scene's transport into a .wlt file (Embree)"},
+    {"reference", cmd_reference, "brute-force reference image of the precompute's integral"},
 };
 
 static void usage(FILE *f)

@@ -43,7 +43,8 @@ enum {
     WL_ERROR_NO_DEVICE = 5,        /* no OpenCL platform/device, or the selector matched none */
     WL_ERROR_OPENCL = 6,           /* an OpenCL call failed; the message names it and its code */
     WL_ERROR_KERNEL_BUILD = 7,     /* a kernel program failed to build; the message has the log */
-    WL_ERROR_UNSUPPORTED = 8       /* valid request the device or build cannot serve */
+    WL_ERROR_UNSUPPORTED = 8,      /* valid request the device or build cannot serve */
+    WL_ERROR_CANCELLED = 9         /* a caller's callback asked to stop */
 };
 
 WL_API const char *wl_result_name(wl_result r); /* static string, e.g. "WL_ERROR_IO" */
@@ -240,6 +241,45 @@ WL_API wl_result wl_light_reconstruct(wl_context ctx, const wl_sparse_light *s, 
  * channels: sqrt(sum w |a - e|^2 / sum w |e|^2), in double precision. 0 if both are zero. */
 WL_API wl_result wl_cubemap_rel_l2(wl_cubemap exact, wl_cubemap approx, double *out);
 
+/* ---- Spherical harmonics and linear baselines ------------------------------------------ */
+/* Linear approximations of lighting, to compare with the non-linear wavelets above. Real
+ * orthonormal spherical harmonics Y_lm, 0 <= l < L, |m| <= l, without the Condon-Shortley phase,
+ * with their pole along world +Y: SH frame (x', y', z') = world (z, x, y), so Y_1,-1, Y_1,0,
+ * Y_1,1 are sqrt(3 / 4pi) times world x, y, z. K = L^2 terms, index l^2 + l + m; RGB coefficient
+ * arrays are K x 3 floats, interleaved: c[3 i + channel]. docs/CONVENTIONS.md has the formulas. */
+
+#define WL_SH_MAX_ORDER 32 /* the largest L: K <= 1024 */
+
+/* All L^2 values Y_i(dir) in double (dir need not be unit; zero or non-finite is refused). */
+WL_API wl_result wl_sh_eval(unsigned L, const double dir[3], double *out);
+
+/* The basis of one cube size and K = L^2: texel directions and solid angles on the device, and,
+ * from the first projection on, the table Y_i(d_t) Omega_t (K x 6 n^2 floats) it streams. */
+typedef struct wl_sh_basis_t *wl_sh_basis;
+
+WL_API wl_result wl_sh_basis_create(wl_context ctx, unsigned n, size_t K, wl_sh_basis *out);
+WL_API void wl_sh_basis_release(wl_sh_basis b); /* NULL ok */
+WL_API size_t wl_sh_basis_table_bytes(wl_sh_basis b); /* the table's size in bytes */
+/* c_i = sum over texels t of Omega_t L_t Y_i(d_t), d_t the texel centre, in float on the device
+ * with a fixed summation tree: bit-identical for every work-group size. */
+WL_API wl_result wl_sh_basis_project(wl_sh_basis b, wl_cubemap env, float *coeffs_rgb);
+/* L_t = sum_i c_i Y_i(d_t) at every texel centre, on the device, into a new cubemap. */
+WL_API wl_result wl_sh_basis_reconstruct(wl_sh_basis b, const float *coeffs_rgb, wl_cubemap *out);
+/* One-shot versions (a basis made and released per call). */
+WL_API wl_result wl_sh_project(wl_context ctx, wl_cubemap env, size_t K, float *coeffs_rgb);
+WL_API wl_result wl_sh_reconstruct(wl_context ctx, const float *coeffs_rgb, size_t K, unsigned n,
+                                   wl_cubemap *out);
+
+/* Linear wavelets: the Haar coefficient of a fixed coarse-to-fine rank, independent of the
+ * lighting. Ranks 0-5: the faces' scaling coefficients; then band sizes h = 1, 2, ..., n/2 in
+ * turn, within one by face, then band ((y, x + h), (y + h, x), (y + h, x + h)), then row-major
+ * position (y, x) in [0, h)^2. The first 6 h^2 ranks span exactly the cubemap averaged to h x h. */
+WL_API wl_result wl_haar_linear_index(unsigned n, uint32_t rank, uint32_t *index);
+/* Keeps the min(k, 6 n^2) coefficients of lowest rank (ascending index in *out, as
+ * wl_light_select), for wl_light_reconstruct. */
+WL_API wl_result wl_light_select_linear(wl_context ctx, wl_cubemap env, size_t k,
+                                        wl_sparse_light *out);
+
 /* ---- Diagnostics ------------------------------------------------------------------------ */
 
 /* Device memory bandwidth by a STREAM triad a[i] = b[i] + s c[i] over three buffers of `bytes`
@@ -340,6 +380,205 @@ WL_API wl_result wl_scene_eval_bsdf(wl_scene scene, size_t material, const doubl
  * the near clip plane (camera position + dir * near_clip / cos), as Mitsuba starts its rays. */
 WL_API wl_result wl_scene_camera_ray(wl_scene scene, double px, double py, double origin[3],
                                      double dir[3]);
+
+/* ---- Transport and relighting ------------------------------------------------------------ */
+/* A precomputed transport (a .wlt file, docs/TRANSPORT.md): rows of Haar coefficients, one per
+ * pixel (or vertex) and material group, thresholded and stored as half with a per-row scale.
+ * A frame is B_p = sum over p's rows of albedo * scale * (T~_row . L~) + (1 - coverage_p) * bg_p,
+ * L~ the lighting's selected wavelet coefficients. */
+
+enum {
+    WL_TRANSPORT_IMAGE = 0, /* rows belong to pixels y * width + x */
+    WL_TRANSPORT_VERTEX = 1 /* rows belong to vertices; width = vertex count, height = 1 */
+};
+
+#define WL_QUANT_HALF 1 /* values: IEEE half of coefficient / row scale (row scale: max |c|) */
+
+typedef struct wl_transport_t *wl_transport;
+
+typedef struct wl_transport_info {
+    size_t size;                 /* sizeof(wl_transport_info), set by the caller */
+    int32_t mode;                /* WL_TRANSPORT_* */
+    unsigned n;                  /* cube size of the lighting it takes */
+    unsigned width, height;
+    size_t rows, pixels, pixels_with_rows, tiles;
+    unsigned tile_rows;          /* rows per tile (one work-group each) */
+    uint64_t nnz;                /* stored coefficients */
+    uint64_t bytes;              /* file size */
+    double threshold;            /* relative L2 error budget per row */
+    int32_t quantization;        /* WL_QUANT_HALF */
+    unsigned index_bytes;        /* 2 when 6 n^2 <= 65536, else 4 */
+    double camera_to_world[16];  /* the precompute's camera (row-major), as it stored it */
+    double fov_x_degrees, near_clip, far_clip;
+    const char *envmap;          /* the scene's envmap file or ""; lives as long as t */
+    double envmap_scale;
+    double envmap_to_world[16];
+    uint64_t job_hash;           /* the precompute's checksum of its inputs */
+} wl_transport_info;
+
+/* Maps and validates the whole file (sizes, offsets, checksums, every index), then uploads it to
+ * the device once. A truncated, corrupted or foreign file fails with WL_ERROR_BAD_DATA (a newer
+ * format version with WL_ERROR_UNSUPPORTED) and a message naming the file and the problem. */
+WL_API wl_result wl_transport_load(wl_context ctx, const char *path, wl_transport *out);
+WL_API void wl_transport_release(wl_transport t); /* NULL ok */
+WL_API wl_result wl_transport_get_info(wl_transport t, wl_transport_info *out);
+/* Transport importance for WL_SELECT_TRANSPORT: w_i = sum over rows |T_ri| luminance(albedo_r),
+ * 6 n^2 floats, living as long as t. */
+WL_API const float *wl_transport_importance(wl_transport t);
+/* Name and size of the file's section i ("rows", "pixels", ...); NULL past the last. */
+WL_API const char *wl_transport_section(wl_transport t, unsigned i, uint64_t *bytes);
+
+typedef struct wl_relight_stats {
+    size_t size;           /* sizeof(wl_relight_stats), set by the caller */
+    size_t terms;          /* lighting coefficients used */
+    uint64_t nnz_touched;  /* transport entries streamed by the product */
+    double product_ms;     /* the sparse product kernel */
+    double resolve_ms;     /* rows to pixels, background */
+    double total_ms;       /* the whole call, transfers included */
+} wl_relight_stats;
+
+/* One frame: the product of t with the last selection of l (same context and cube size; k = 6 n^2
+ * gives the exact product of the stored rows), plus the background (width x height RGB, the
+ * environment seen through each pixel; NULL: black). out_rgb: width x height x 3 floats, rows
+ * top to bottom. stats may be NULL; with stats, each stage is waited for and timed. */
+WL_API wl_result wl_relight(wl_transport t, wl_lighting l, const float *background_rgb,
+                            float *out_rgb, wl_relight_stats *stats);
+/* The same on device buffers (background may be NULL), queued unless stats is given. */
+WL_API wl_result wl_relight_buffer(wl_transport t, wl_lighting l, wl_buffer background,
+                                   wl_buffer out, wl_relight_stats *stats);
+
+/* ---- Precompute and reference ----------------------------------------------------------- */
+/* The transport precompute (Embree ray tracing, rows into a .wlt file) and the brute-force
+ * reference renderer that checks it. Sampling patterns, offsets and the companion files are in
+ * docs/PRECOMPUTE.md. */
+
+#define WL_MAX_SAMPLES 8 /* S: S x S samples per pixel and sub-cells per texel; S^2 <= 64 */
+
+/* Film position (px, py) in pixels of sample j (0 <= j < S^2) of pixel (x, y) of a film `width`
+ * wide: stratum (j mod S, j / S) of the pixel's S x S grid, jittered by a hash of
+ * (y * width + x, j). Deterministic; shared by the precompute, the reference and backgrounds. */
+WL_API void wl_pixel_sample(unsigned x, unsigned y, unsigned width, unsigned S, unsigned j,
+                            double *px, double *py);
+/* Sub-cell (0 .. S^2 - 1, row-major in the texel) that pixel sample j uses for texel `texel`
+ * (face n^2 + j n + i): a bijection of j for each texel, decorrelated between texels. */
+WL_API unsigned wl_texel_stratum(uint32_t texel, unsigned S, unsigned j);
+
+/* Progress: rows done and total. A nonzero return stops the run: WL_ERROR_CANCELLED, with the
+ * journal kept for a resume. */
+typedef int (*wl_progress_fn)(void *user, uint64_t done, uint64_t total);
+
+/* One dense row as the precompute hands it to the encoder. */
+typedef struct wl_precompute_row {
+    uint32_t pixel;   /* y * width + x, or the vertex id */
+    float albedo[3];  /* the row's albedo group */
+    float coverage;   /* fraction of the pixel's samples in the group, k / S^2 */
+} wl_precompute_row;
+
+/* Sees every chunk of dense rows (rows x 6 n^2 floats, texel basis) before it is encoded, rows
+ * first_row .. first_row + rows - 1. A nonzero return stops the run like the progress callback. */
+typedef int (*wl_rows_fn)(void *user, uint64_t first_row, size_t rows, const float *texels,
+                          const wl_precompute_row *info);
+
+typedef struct wl_precompute_options {
+    size_t size;            /* sizeof(wl_precompute_options) */
+    int32_t mode;           /* WL_TRANSPORT_IMAGE or WL_TRANSPORT_VERTEX */
+    unsigned cube;          /* n: a power of two; 0 means 32 */
+    unsigned samples;       /* S in [1, WL_MAX_SAMPLES]; 0 means 1 */
+    double threshold;       /* relative L2 budget per row; < 0 means the file default */
+    int resume;             /* keep the rows of an interrupted run of the same job */
+    unsigned threads;       /* 0: one per core */
+    unsigned chunk_rows;    /* rows per encoder call, at most 256; 0 means 256 */
+    wl_progress_fn progress;
+    void *progress_user;
+    wl_rows_fn rows;        /* may be NULL */
+    void *rows_user;
+} wl_precompute_options;
+
+#define WL_PRECOMPUTE_OPTIONS_DEFAULT \
+    {sizeof(wl_precompute_options), WL_TRANSPORT_IMAGE, 0, 0, -1.0, 0, 0, 0, NULL, NULL, NULL, NULL}
+
+typedef struct wl_precompute_stats {
+    size_t size;               /* sizeof(wl_precompute_stats), set by the caller */
+    uint64_t rows;             /* rows in the file */
+    uint64_t rows_resumed;     /* rows kept from the journal */
+    uint64_t camera_rays, occlusion_rays; /* traced by this run */
+    double prepass_s;          /* camera rays that fix the row layout */
+    double trace_s;            /* wall time of the row phase: tracing, overlapped with encoding */
+    double encode_s;           /* time in the encoder and the journal (overlaps trace_s) */
+    double total_s;
+} wl_precompute_stats;
+
+/* Precomputes the transport of scene into out_path (a .wlt, written atomically by the file
+ * layer; image mode also writes out_path + ".miss", vertex mode out_path + ".ply", the mesh).
+ * out_path may be NULL: nothing is written and only the rows callback sees the rows. stats may be
+ * NULL. Fails naming the material for a non-factorable BSDF (image mode) or a non-diffuse one
+ * (vertex mode). */
+WL_API wl_result wl_precompute(wl_scene scene, const char *out_path,
+                               const wl_precompute_options *opts, wl_precompute_stats *stats);
+
+typedef struct wl_ray_bench {
+    size_t size;               /* sizeof(wl_ray_bench), set by the caller */
+    unsigned threads;          /* used by both measurements */
+    uint64_t pixels, rays;     /* the occlusion rays of the precompute's first pixels */
+    double precompute_s;       /* the precompute's row computation over those pixels */
+    double raw_s;              /* a plain rtcOccluded1 loop over the same rays */
+    double precompute_rate, raw_rate; /* rays per second of wall time */
+    double precompute_cpu_s, raw_cpu_s; /* thread CPU time of each, summed over threads */
+} wl_ray_bench;
+
+/* Occlusion-ray rate of the precompute against raw Embree, on the rays of the first pixels (in
+ * the precompute's order) until about max_rays rays (0: 4 M). opts as for wl_precompute (mode,
+ * cube, samples, threads are used). */
+WL_API wl_result wl_bench_rays(wl_scene scene, const wl_precompute_options *opts,
+                               uint64_t max_rays, wl_ray_bench *out);
+
+/* An environment as Mitsuba's emitters show it: radiance from world direction d is
+ * scale * bilinear(image, latlong(to_world^-1 d)) (envmap), or a constant. */
+typedef struct wl_environment_t *wl_environment;
+
+/* Reads a lat-long image (see wl_cubemap_load_latlong; NaN/Inf refused, negatives clamped).
+ * to_world: row-major 4x4 whose rotation part is used (NULL: identity). */
+WL_API wl_result wl_environment_load(wl_context ctx, const char *path, double scale,
+                                     const double to_world[16], wl_environment *out);
+WL_API wl_result wl_environment_constant(wl_context ctx, const double rgb[3], wl_environment *out);
+/* The scene's emitter; env_path, if not NULL, replaces its image (keeping to_world and scale of
+ * an envmap emitter; identity and 1 for a scene without one). */
+WL_API wl_result wl_environment_from_scene(wl_scene scene, const char *env_path,
+                                           wl_environment *out);
+WL_API void wl_environment_release(wl_environment env); /* NULL ok */
+WL_API void wl_environment_eval(wl_environment env, const double dir[3], double rgb[3]);
+/* The cubemap of the relighting, in the WORLD frame: each texel is the solid-angle mean of
+ * wl_environment_eval over it (the filter of wl_cubemap_from_latlong, rotated), times scale. */
+WL_API wl_result wl_environment_cubemap(wl_environment env, unsigned n, wl_cubemap *out);
+/* The background of a precomputed image (its ".miss" file): per pixel the mean radiance of env
+ * along the camera rays of the samples that missed the scene (all samples where none hit), as
+ * wl_relight's background_rgb wants it. rgb_out: width x height x 3 floats. */
+WL_API wl_result wl_background_from_misses(wl_environment env, const char *miss_path,
+                                           unsigned width, unsigned height, float *rgb_out);
+
+typedef struct wl_reference_options {
+    size_t size;            /* sizeof(wl_reference_options) */
+    unsigned cube;          /* n: power of two */
+    unsigned samples;       /* S in [1, WL_MAX_SAMPLES] */
+    wl_environment env;     /* NULL: the scene's emitter */
+    wl_cubemap lighting;    /* NULL: env filtered by wl_environment_cubemap; else used as is */
+    unsigned threads;       /* 0: one per core */
+} wl_reference_options;
+
+#define WL_REFERENCE_OPTIONS_DEFAULT {sizeof(wl_reference_options), 32, 1, NULL, NULL, 0}
+
+/* The image the precompute discretizes, by brute force in double precision: per pixel sample,
+ * hit: sum over texels and their S^2 sub-cells of V f(wi, w) Omega_sub L_cube(texel) (the full
+ * RGB BSDF); miss: env along the camera ray; averaged over the S^2 samples. No wavelets, no
+ * thresholds, no OpenCL. rgb_out: width x height x 3 floats, rows top to bottom. */
+WL_API wl_result wl_reference_render(wl_scene scene, const wl_reference_options *opts,
+                                     float *rgb_out);
+
+/* Writes a binary little-endian PLY (x y z nx ny nz float, red green blue uchar: rgb linear,
+ * times 2^exposure, sRGB-encoded; NULL rgb: white), atomically. normals may be NULL. */
+WL_API wl_result wl_ply_write(wl_context ctx, const char *path, size_t vertex_count,
+                              const float *positions, const float *normals, const float *rgb,
+                              float exposure, size_t triangle_count, const uint32_t *indices);
 
 #ifdef __cplusplus
 }

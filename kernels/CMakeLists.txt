@@ -5,6 +5,8 @@ set(WL_KERNEL_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/haar.cl
   ${CMAKE_CURRENT_SOURCE_DIR}/select.cl
   ${CMAKE_CURRENT_SOURCE_DIR}/diag.cl
+  ${CMAKE_CURRENT_SOURCE_DIR}/relight.cl
+  ${CMAKE_CURRENT_SOURCE_DIR}/sh.cl
 )
 set(WL_KERNELS_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/kernels_embedded.c)
 string(REPLACE ";" "|" _wl_sources_arg "${WL_KERNEL_SOURCES}")

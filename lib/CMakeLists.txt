@@ -11,6 +11,11 @@ add_library(wavelight SHARED
   select.c
   sky.c
   importance.c
+  wlt.c
+  encode.c
+  relight.c
+  sh.c
+  linear.c
   ${WL_KERNELS_EMBEDDED}
 )
 add_dependencies(wavelight wl_kernels_embedded)
@@ -25,3 +30,26 @@ set_target_properties(wavelight PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   PUBLIC_HEADER ${PROJECT_SOURCE_DIR}/include/wavelight.h)
 wl_target_warnings(wavelight)
+
+# Scenes (Mitsuba XML through expat, meshes through Assimp, BSDFs) in their own object library, so
+# that tests linking $<TARGET_OBJECTS:wavelight> do not inherit the expat and Assimp dependencies.
+add_library(wavelight_scene OBJECT scene.c mesh.c bsdf.c)
+target_include_directories(wavelight_scene PRIVATE ${PROJECT_SOURCE_DIR}/include
+  ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(wavelight_scene PRIVATE CL_TARGET_OPENCL_VERSION=120)
+target_link_libraries(wavelight_scene PRIVATE OpenCL::OpenCL PkgConfig::EXPAT PkgConfig::ASSIMP)
+set_target_properties(wavelight_scene PROPERTIES C_VISIBILITY_PRESET hidden)
+wl_target_warnings(wavelight_scene)
+target_link_libraries(wavelight PRIVATE wavelight_scene PkgConfig::EXPAT PkgConfig::ASSIMP)
+
+# Transport precompute and reference (Embree 3 ray tracing) in their own object library, so that
+# only they see Embree's headers.
+find_package(embree 3 CONFIG REQUIRED)
+add_library(wavelight_precompute OBJECT rays.c sampling.c precompute.c reference.c ply_write.c)
+target_include_directories(wavelight_precompute PRIVATE ${PROJECT_SOURCE_DIR}/include
+  ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(wavelight_precompute PRIVATE CL_TARGET_OPENCL_VERSION=120)
+target_link_libraries(wavelight_precompute PRIVATE OpenCL::OpenCL embree)
+set_target_properties(wavelight_precompute PROPERTIES C_VISIBILITY_PRESET hidden)
+wl_target_warnings(wavelight_precompute)
+target_link_libraries(wavelight PRIVATE wavelight_precompute embree)

@@ -37,6 +37,7 @@ const char *wl_result_name(wl_result r)
     case WL_ERROR_OPENCL: return "WL_ERROR_OPENCL";
     case WL_ERROR_KERNEL_BUILD: return "WL_ERROR_KERNEL_BUILD";
     case WL_ERROR_UNSUPPORTED: return "WL_ERROR_UNSUPPORTED";
+    case WL_ERROR_CANCELLED: return "WL_ERROR_CANCELLED";
     default: return "WL_ERROR_UNKNOWN";
     }
 }

@@ -47,7 +47,16 @@ wl_result wl_mesh_load_file(wl_context ctx, const char *path, wl_mesh *out)
     FILE *f = fopen(path, "rb");
     if (!f)
         return wl_fail(ctx, WL_ERROR_IO, "cannot open mesh file \"%s\": %s", path, strerror(errno));
+    /* Assimp 5.2's PLY reader never returns on a header without "end_header"; look for it first
+     * (a guard on the header's framing, not a parse of the mesh). */
+    char head[4097];
+    size_t got = fread(head, 1, sizeof head - 1, f);
     fclose(f);
+    head[got] = 0;
+    if (got >= 3 && memcmp(head, "ply", 3) == 0 && !strstr(head, "end_header"))
+        return wl_fail(ctx, WL_ERROR_BAD_DATA,
+                       "cannot read mesh file \"%s\": PLY header without end_header in its first "
+                       "4 KiB", path);
 
     /* Triangulate like Mitsuba's loaders; join identical vertices because Mitsuba's OBJ loader
      * shares a vertex between faces that use the same (position, uv, normal) triple, which is what

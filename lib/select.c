@@ -280,6 +280,9 @@ wl_result wl_lighting_device_selection(wl_lighting l, cl_mem *index, cl_mem *rgb
     return WL_OK;
 }
 
+wl_context wl_lighting_context(wl_lighting l) { return l ? l->ctx : NULL; }
+unsigned wl_lighting_cube_size(wl_lighting l) { return l ? l->n : 0; }
+
 wl_result wl_light_select(wl_context ctx, wl_cubemap env, size_t k, wl_select_scheme scheme,
                           const float *weights, wl_sparse_light *out)
 {

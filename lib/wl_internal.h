@@ -115,6 +115,10 @@ void wl_cube_face_point(unsigned face, double a, double b, double dir[3]);
  * *count RGB triples (interleaved floats) in *rgb. Produced by work queued on the context's queue,
  * so kernels queued after it see it; valid until the next select or set_env on l. */
 wl_result wl_lighting_device_selection(wl_lighting l, cl_mem *index, cl_mem *rgb, size_t *count);
+/* The context and cube size a lighting pipeline was created with (the relighting product checks
+ * them against the transport's). */
+wl_context wl_lighting_context(wl_lighting l);
+unsigned wl_lighting_cube_size(wl_lighting l);
 
 /* Validates a cube size: a power of two in [1, WL_CUBE_MAX]. */
 wl_result wl_check_cube_size(wl_context ctx, unsigned n);

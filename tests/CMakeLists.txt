@@ -3,7 +3,7 @@
 set(WL_POCL_CACHE ${PROJECT_BINARY_DIR}/pocl-cache)
 file(MAKE_DIRECTORY ${WL_POCL_CACHE})
 set(WL_TEST_ENV "POCL_CACHE_DIR=${WL_POCL_CACHE}" "WL_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
-    "WL_BINARY_DIR=${PROJECT_BINARY_DIR}" "ASAN_OPTIONS=detect_leaks=0")
+    "WL_BINARY_DIR=${PROJECT_BINARY_DIR}")
 
 # wl_add_test(name SOURCES a.c ... [LABELS l ...] [ARGS ...])
 # Builds tests/<sources> into an executable linked with the library and the test helpers.
@@ -42,3 +42,7 @@ include(haar.cmake)
 include(select.cmake)
 include(real.cmake)
 include(install.cmake)
+include(scene.cmake)
+include(wlt.cmake)
+include(baselines.cmake)
+include(precompute.cmake)

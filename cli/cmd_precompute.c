@@ -1,0 +1,196 @@
+/* relight precompute: ray-traces a scene's light transport into a .wlt file (image or vertex
+ * mode), with a progress bar on a terminal, Ctrl-C that leaves a resumable journal, and the
+ * occlusion-ray benchmark against raw Embree (--bench-rays). */
+#define _POSIX_C_SOURCE 200809L
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "cli.h"
+
+static const char *USAGE =
+    "relight precompute SCENE.xml -o T.wlt [--cube N] [--samples S] [--threshold E]\n"
+    "       [--mode image|vertex] [--resume] [-D name=value ...] [--threads T] [--bench-rays]\n"
+    "       [--device SEL]";
+
+int cmd_precompute(int argc, char **argv)
+{
+    const char *scene_path = NULL, *out = NULL, *device = NULL;
+    wl_precompute_options po = WL_PRECOMPUTE_OPTIONS_DEFAULT;
+    wl_define defs[64];
+    char *def_buf[64];
+    size_t ndefs = 0;
+    int bench = 0;
+    int rc = CLI_OK;
+    for (int a = 1; a < argc; a++) {
+        const char *arg = argv[a];
+        int has_value = a + 1 < argc;
+        unsigned long long v;
+        if (!strcmp(arg, "--help")) {
+            printf("usage: %s\n"
+                   "Traces the transport of SCENE (Mitsuba 3 XML) with Embree: image mode (the\n"
+                   "scene's camera, S x S samples per pixel, diffuse and roughconductor) or vertex\n"
+                   "mode (one row per mesh vertex, diffuse). Writes T.wlt and T.wlt.miss (image)\n"
+                   "or T.wlt.ply (vertex). Defaults: --cube 32 --samples 1 --threshold 0.01.\n"
+                   "Ctrl-C stops after the current chunk; --resume continues.\n",
+                   USAGE);
+            rc = CLI_OK;
+            goto done;
+        } else if (!strcmp(arg, "--cube") && has_value) {
+            if (cli_parse_uint(argv[++a], WL_CUBE_MAX, &v) || v == 0 || (v & (v - 1))) {
+                rc = cli_usage("precompute", USAGE, "--cube wants a power of two up to %d, not \"%s\"",
+                               WL_CUBE_MAX, argv[a]);
+                goto done;
+            }
+            po.cube = (unsigned)v;
+        } else if (!strcmp(arg, "--samples") && has_value) {
+            if (cli_parse_uint(argv[++a], WL_MAX_SAMPLES, &v) || v == 0) {
+                rc = cli_usage("precompute", USAGE, "--samples wants 1 to %d, not \"%s\"",
+                               WL_MAX_SAMPLES, argv[a]);
+                goto done;
+            }
+            po.samples = (unsigned)v;
+        } else if (!strcmp(arg, "--threads") && has_value) {
+            if (cli_parse_uint(argv[++a], 64, &v) || v == 0) {
+                rc = cli_usage("precompute", USAGE, "--threads wants 1 to 64, not \"%s\"", argv[a]);
+                goto done;
+            }
+            po.threads = (unsigned)v;
+        } else if (!strcmp(arg, "--threshold") && has_value) {
+            if (cli_parse_double(argv[++a], &po.threshold) || po.threshold < 0 || po.threshold > 1) {
+                rc = cli_usage("precompute", USAGE, "--threshold wants a number in [0, 1], not \"%s\"",
+                               argv[a]);
+                goto done;
+            }
+        } else if (!strcmp(arg, "--mode") && has_value) {
+            const char *m = argv[++a];
+            if (!strcmp(m, "image"))
+                po.mode = WL_TRANSPORT_IMAGE;
+            else if (!strcmp(m, "vertex"))
+                po.mode = WL_TRANSPORT_VERTEX;
+            else {
+                rc = cli_usage("precompute", USAGE, "--mode wants image or vertex, not \"%s\"", m);
+                goto done;
+            }
+        } else if (!strcmp(arg, "-D") && has_value) {
+            const char *d = argv[++a], *eq = strchr(d, '=');
+            if (!eq || eq == d || ndefs == 64) {
+                rc = cli_usage("precompute", USAGE, "-D wants name=value, not \"%s\"", d);
+                goto done;
+            }
+            def_buf[ndefs] = strdup(d);
+            if (!def_buf[ndefs]) {
+                rc = CLI_FAIL;
+                goto done;
+            }
+            def_buf[ndefs][eq - d] = 0;
+            defs[ndefs].name = def_buf[ndefs];
+            defs[ndefs].value = def_buf[ndefs] + (eq - d) + 1;
+            ndefs++;
+        } else if ((!strcmp(arg, "-o") || !strcmp(arg, "--output")) && has_value) {
+            out = argv[++a];
+        } else if (!strcmp(arg, "--device") && has_value) {
+            device = argv[++a];
+        } else if (!strcmp(arg, "--resume")) {
+            po.resume = 1;
+        } else if (!strcmp(arg, "--bench-rays")) {
+            bench = 1;
+        } else if (arg[0] == '-' && arg[1]) {
+            rc = cli_usage("precompute", USAGE, "unknown option \"%s\" (or it needs a value)", arg);
+            goto done;
+        } else if (!scene_path) {
+            scene_path = arg;
+        } else {
+            rc = cli_usage("precompute", USAGE, "more than one scene (\"%s\", \"%s\")", scene_path, arg);
+            goto done;
+        }
+    }
+    if (!scene_path) {
+        rc = cli_usage("precompute", USAGE, "no scene");
+        goto done;
+    }
+    if (!out) {
+        rc = cli_usage("precompute", USAGE, "-o T.wlt is required");
+        goto done;
+    }
+
+    wl_context ctx;
+    if (cli_context(device, &ctx) != CLI_OK) {
+        rc = CLI_FAIL;
+        goto done;
+    }
+    wl_scene_options so = WL_SCENE_OPTIONS_DEFAULT;
+    so.defines = defs;
+    so.define_count = ndefs;
+    wl_scene scene = NULL;
+    wl_result r = wl_scene_load(ctx, scene_path, &so, &scene);
+    if (r != WL_OK) {
+        rc = cli_fail(ctx, r, "precompute");
+        wl_context_release(ctx);
+        goto done;
+    }
+    cli_progress pg;
+    cli_progress_init(&pg);
+    po.progress = cli_progress_cb;
+    po.progress_user = &pg;
+    wl_precompute_stats st;
+    memset(&st, 0, sizeof st);
+    st.size = sizeof st;
+    r = wl_precompute(scene, out, &po, &st);
+    cli_progress_end(&pg);
+    if (r == WL_ERROR_CANCELLED) {
+        fprintf(stderr, "relight: precompute interrupted; %s.partial is kept, run again with "
+                        "--resume to continue\n", out);
+        rc = CLI_FAIL;
+    } else if (r != WL_OK) {
+        rc = cli_fail(ctx, r, "precompute");
+    } else {
+        double rays_rate = st.trace_s > 0 ? st.occlusion_rays / st.trace_s : 0;
+        printf("%s: %llu rows (%llu resumed), cube 6x%ux%u, %u samples/pixel -> %s\n", scene_path,
+               (unsigned long long)st.rows, (unsigned long long)st.rows_resumed,
+               po.cube ? po.cube : 32, po.cube ? po.cube : 32,
+               (po.samples ? po.samples : 1) * (po.samples ? po.samples : 1), out);
+        printf("rays: %llu camera, %llu occlusion; %.3g occlusion rays/s over the row computation, "
+               "%.3g over the whole run\n",
+               (unsigned long long)st.camera_rays, (unsigned long long)st.occlusion_rays,
+               rays_rate, st.total_s > 0 ? st.occlusion_rays / st.total_s : 0);
+        struct rusage ru;
+        getrusage(RUSAGE_SELF, &ru);
+        printf("time: prepass %.2f s, rows %.2f s, encode %.2f s, total %.2f s wall; %.2f s CPU\n",
+               st.prepass_s, st.trace_s, st.encode_s, st.total_s,
+               ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 + ru.ru_stime.tv_sec +
+                   ru.ru_stime.tv_usec * 1e-6);
+    }
+    if (rc == CLI_OK && bench) {
+        wl_ray_bench b;
+        memset(&b, 0, sizeof b);
+        b.size = sizeof b;
+        po.progress = NULL;
+        r = wl_bench_rays(scene, &po, 0, &b);
+        if (r != WL_OK) {
+            rc = cli_fail(ctx, r, "bench-rays");
+        } else {
+            printf("bench-rays: relight precompute %s --bench-rays (cube %u, S %u), %u threads, "
+                   "first %llu pixels, %llu occlusion rays\n",
+                   scene_path, po.cube ? po.cube : 32, po.samples ? po.samples : 1, b.threads,
+                   (unsigned long long)b.pixels, (unsigned long long)b.rays);
+            printf("bench-rays: precompute %.4g rays/s (%.3f s), raw rtcOccluded1 loop %.4g rays/s "
+                   "(%.3f s): %.1f%% of raw\n",
+                   b.precompute_rate, b.precompute_s, b.raw_rate, b.raw_s,
+                   b.raw_rate > 0 ? 100.0 * b.precompute_rate / b.raw_rate : 0.0);
+            double pc = b.precompute_cpu_s > 0 ? b.rays / b.precompute_cpu_s : 0;
+            double rc_ = b.raw_cpu_s > 0 ? b.rays / b.raw_cpu_s : 0;
+            printf("bench-rays: per CPU second: precompute %.4g rays/s, raw %.4g rays/s: %.1f%% of raw\n",
+                   pc, rc_, rc_ > 0 ? 100.0 * pc / rc_ : 0.0);
+        }
+    }
+    wl_scene_release(scene);
+    wl_context_release(ctx);
+done:
+    for (size_t i = 0; i < ndefs; i++) free(def_buf[i]);
+    return rc;
+}

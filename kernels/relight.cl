@@ -1,0 +1,303 @@
+/* Per-frame sparse relighting (docs/TRANSPORT.md): one work-group owns one tile of the .wlt file
+ * and multiplies its block (dense column slabs and packed sparse entries) by the selected lighting
+ * into planar local accumulators; a second kernel resolves rows to pixels and adds the background
+ * the pixel's coverage misses. Two product kernels, same per-row arithmetic in the same order:
+ * wl_relight_tiles_chunks (CPUs: a work-item owns 16-row chunks, float16 over rows) and
+ * wl_relight_tiles_rows (GPUs: a work-item owns rows lid, lid + L, ...). */
+
+/* Every row must see the same operations in the same order for any group size. */
+#pragma OPENCL FP_CONTRACT OFF
+
+/* Exact half to float for finite halves (the loader rejects the others): the half's bits moved
+ * into a float's place are the value times 2^-112, subnormals included. Plain integer and float
+ * operations, where PoCL's vload_half is a slow library call. */
+static float wl_half_value(ushort h)
+{
+    float m = as_float(((uint)h & 0x7fffu) << 13) * 0x1p112f;
+    return as_float(as_uint(m) | (((uint)h & 0x8000u) << 16));
+}
+
+static float16 wl_half_value16(ushort16 h)
+{
+    uint16 u = convert_uint16(h);
+    float16 m = as_float16((u & 0x7fffu) << 13) * 0x1p112f;
+    return as_float16(as_uint16(m) | ((u & 0x8000u) << 16));
+}
+
+#define WL_DENSE_FLAG 0x80000000u
+#define WL_BATCH 4 /* dense columns applied per pass over a chunk's accumulators */
+
+/* A tile's block: columns (2 or 4 bytes), pad to 4, descriptors (u32: bit 31 dense, exclusive
+ * end in payload words), payload. */
+typedef struct wl_tile {
+    __global const uchar *cols;
+    __global const uint *desc;
+    __global const uint *payload;
+    uint nc, nrows, row0;
+} wl_tile;
+
+static wl_tile wl_tile_open(__global const uint *tiles, __global const uchar *blocks, uint wide,
+                            uint tile_rows, uint rows, uint t)
+{
+    wl_tile tl;
+    const ulong off = (ulong)tiles[4 * t] | ((ulong)tiles[4 * t + 1] << 32);
+    tl.nc = tiles[4 * t + 2];
+    tl.row0 = t * tile_rows;
+    tl.nrows = min(tile_rows, rows - tl.row0);
+    tl.cols = blocks + off;
+    const uint desc_at = (tl.nc * (wide ? 4u : 2u) + 3u) & ~3u;
+    tl.desc = (__global const uint *)(tl.cols + desc_at);
+    tl.payload = tl.desc + tl.nc;
+    return tl;
+}
+
+static uint wl_col(wl_tile tl, uint wide, uint c)
+{
+    return wide ? ((__global const uint *)tl.cols)[c] : (uint)((__global const ushort *)tl.cols)[c];
+}
+
+/* First c in [lo, n) with column >= j: gallop from lo (matches are near each other), then
+ * bisect. */
+static uint wl_seek_col(wl_tile tl, uint wide, uint lo, uint n, uint j)
+{
+    uint hi = lo, step = 1;
+    while (hi < n && wl_col(tl, wide, hi) < j) {
+        lo = hi + 1;
+        hi += step;
+        step += step;
+    }
+    hi = min(hi, n);
+    while (lo < hi) {
+        uint mid = lo + (hi - lo) / 2;
+        if (wl_col(tl, wide, mid) < j) lo = mid + 1;
+        else hi = mid;
+    }
+    return lo;
+}
+
+static uint wl_seek_sel(__global const uint *sel, uint lo, uint n, uint j)
+{
+    uint hi = lo, step = 1;
+    while (hi < n && sel[hi] < j) {
+        lo = hi + 1;
+        hi += step;
+        step += step;
+    }
+    hi = min(hi, n);
+    while (lo < hi) {
+        uint mid = lo + (hi - lo) / 2;
+        if (sel[mid] < j) lo = mid + 1;
+        else hi = mid;
+    }
+    return lo;
+}
+
+/* The matches of the tile's columns and the selection, in ascending column order: walks the
+ * shorter list and searches the other from the last match. Returns 0 when done; *c the column
+ * slot, *s the selection slot. Group-uniform: it depends on the tile and the selection only. */
+typedef struct wl_merge {
+    uint a, b; /* next position in the walked list, search start in the other */
+} wl_merge;
+
+static int wl_next_match(wl_tile tl, uint wide, __global const uint *sel, uint sel_count,
+                         wl_merge *m, uint *c, uint *s)
+{
+    if (sel_count <= tl.nc) {
+        while (m->a < sel_count && m->b < tl.nc) {
+            uint j = sel[m->a++];
+            uint lo = wl_seek_col(tl, wide, m->b, tl.nc, j);
+            m->b = lo;
+            if (lo < tl.nc && wl_col(tl, wide, lo) == j) {
+                *c = lo;
+                *s = m->a - 1;
+                m->b = lo + 1;
+                return 1;
+            }
+        }
+    } else {
+        while (m->a < tl.nc && m->b < sel_count) {
+            uint j = wl_col(tl, wide, m->a++);
+            uint lo = wl_seek_sel(sel, m->b, sel_count, j);
+            m->b = lo;
+            if (lo < sel_count && sel[lo] == j) {
+                *c = m->a - 1;
+                *s = lo;
+                m->b = lo + 1;
+                return 1;
+            }
+        }
+    }
+    return 0;
+}
+
+/* Adds sparse column words [b, e) times the light to the rows in [lo, hi) (the caller's). */
+static void wl_add_sparse(__global const uint *pl, uint b, uint e, float lr, float lg, float lb,
+                          __local float *acc, uint P, uint lo, uint hi)
+{
+    for (uint k = b; k < e; k++) {
+        uint w = pl[k], r = w >> 16;
+        if (r < lo || r >= hi) continue;
+        float v = wl_half_value((ushort)w);
+        acc[r] = acc[r] + v * lr;
+        acc[P + r] = acc[P + r] + v * lg;
+        acc[2 * P + r] = acc[2 * P + r] + v * lb;
+    }
+}
+
+/* CPUs: work-item lid owns the 16-row chunks [q0, q1) of the tile; dense columns are applied up
+ * to WL_BATCH per pass over a chunk (three float16 accumulators in registers), sparse ones entry
+ * by entry. No barriers: nobody touches another's rows. acc: 3 planes of P floats (R, G, B),
+ * P = tile_rows rounded up to 16 (slabs carry that padding). touched: {entries, bytes} per
+ * tile. */
+__kernel void wl_relight_tiles_chunks(__global const uint *tiles, __global const uchar *blocks,
+                                      const uint wide, const uint tile_rows, const uint rows,
+                                      __global const uint *sel_index,
+                                      __global const float *sel_rgb, const uint sel_count,
+                                      __global const float4 *row_factor, __global float4 *row_out,
+                                      __global uint *touched, __local float *acc)
+{
+    const uint t = get_group_id(0), lid = get_local_id(0), L = get_local_size(0);
+    const wl_tile tl = wl_tile_open(tiles, blocks, wide, tile_rows, rows, t);
+    const uint P = (tile_rows + 15u) & ~15u, chunks = (tl.nrows + 15u) / 16u;
+    const uint per = (chunks + L - 1u) / L, q0 = min(chunks, lid * per), q1 = min(chunks, q0 + per);
+    const uint slab_words = ((tl.nrows + 15u) & ~15u) / 2u;
+    for (uint q = q0; q < q1; q++) {
+        vstore16((float16)0.0f, 0, acc + 16u * q);
+        vstore16((float16)0.0f, 0, acc + P + 16u * q);
+        vstore16((float16)0.0f, 0, acc + 2u * P + 16u * q);
+    }
+    uint streamed = 0, bytes = 0, nb = 0, c, s;
+    uint boff[WL_BATCH];
+    float br[WL_BATCH], bg[WL_BATCH], bb[WL_BATCH];
+    wl_merge m = {0u, 0u};
+    for (;;) {
+        int more = wl_next_match(tl, wide, sel_index, sel_count, &m, &c, &s);
+        uint w = more ? tl.desc[c] : 0u, b = more && c ? tl.desc[c - 1] & ~WL_DENSE_FLAG : 0u;
+        int dense = more && (w & WL_DENSE_FLAG);
+        if (dense) {
+            boff[nb] = b;
+            br[nb] = sel_rgb[3 * s];
+            bg[nb] = sel_rgb[3 * s + 1];
+            bb[nb] = sel_rgb[3 * s + 2];
+            nb++;
+            streamed += tl.nrows;
+            bytes += 4u * slab_words + 4u;
+        }
+        /* Flush the batch before a sparse column (order per row) or when full or at the end. */
+        if (nb == WL_BATCH || (nb && !dense)) {
+            for (uint q = q0; q < q1; q++) {
+                __local float *pr = acc + 16u * q;
+                float16 R = vload16(0, pr), G = vload16(0, pr + P), B = vload16(0, pr + 2u * P);
+                for (uint i = 0; i < nb; i++) {
+                    __global const ushort *slab = (__global const ushort *)(tl.payload + boff[i]);
+                    float16 v = wl_half_value16(vload16(q, slab));
+                    R = R + v * br[i];
+                    G = G + v * bg[i];
+                    B = B + v * bb[i];
+                }
+                vstore16(R, 0, pr);
+                vstore16(G, 0, pr + P);
+                vstore16(B, 0, pr + 2u * P);
+            }
+            nb = 0;
+        }
+        if (!more) break;
+        if (!dense) {
+            uint e = w & ~WL_DENSE_FLAG;
+            wl_add_sparse(tl.payload, b, e, sel_rgb[3 * s], sel_rgb[3 * s + 1], sel_rgb[3 * s + 2],
+                          acc, P, 16u * q0, 16u * q1);
+            streamed += e - b;
+            bytes += 4u * (e - b) + 4u;
+        }
+    }
+    for (uint r = 16u * q0; r < min(16u * q1, tl.nrows); r++) {
+        float4 f = row_factor[tl.row0 + r];
+        row_out[tl.row0 + r] = (float4)(acc[r] * f.x, acc[P + r] * f.y, acc[2u * P + r] * f.z, 0.0f);
+    }
+    if (lid == 0) {
+        touched[2 * t] = streamed;
+        touched[2 * t + 1] = bytes;
+    }
+}
+
+/* GPUs: work-item lid owns rows lid, lid + L, ... (coalesced slab reads); the same additions per
+ * row in the same order as the chunk kernel, so both give the same bits. */
+__kernel void wl_relight_tiles_rows(__global const uint *tiles, __global const uchar *blocks,
+                                    const uint wide, const uint tile_rows, const uint rows,
+                                    __global const uint *sel_index, __global const float *sel_rgb,
+                                    const uint sel_count, __global const float4 *row_factor,
+                                    __global float4 *row_out, __global uint *touched,
+                                    __local float *acc)
+{
+    const uint t = get_group_id(0), lid = get_local_id(0), L = get_local_size(0);
+    const wl_tile tl = wl_tile_open(tiles, blocks, wide, tile_rows, rows, t);
+    const uint P = (tile_rows + 15u) & ~15u;
+    const uint slab_words = ((tl.nrows + 15u) & ~15u) / 2u;
+    for (uint r = lid; r < tl.nrows; r += L) acc[r] = acc[P + r] = acc[2u * P + r] = 0.0f;
+    uint streamed = 0, bytes = 0, c, s;
+    wl_merge m = {0u, 0u};
+    while (wl_next_match(tl, wide, sel_index, sel_count, &m, &c, &s)) {
+        uint w = tl.desc[c], b = c ? tl.desc[c - 1] & ~WL_DENSE_FLAG : 0u;
+        float lr = sel_rgb[3 * s], lg = sel_rgb[3 * s + 1], lb = sel_rgb[3 * s + 2];
+        if (w & WL_DENSE_FLAG) {
+            __global const ushort *slab = (__global const ushort *)(tl.payload + b);
+            for (uint r = lid; r < tl.nrows; r += L) {
+                float v = wl_half_value(slab[r]);
+                acc[r] = acc[r] + v * lr;
+                acc[P + r] = acc[P + r] + v * lg;
+                acc[2u * P + r] = acc[2u * P + r] + v * lb;
+            }
+            streamed += tl.nrows;
+            bytes += 4u * slab_words + 4u;
+        } else {
+            uint e = w & ~WL_DENSE_FLAG;
+            for (uint k = b; k < e; k++) {
+                uint x = tl.payload[k], r = x >> 16;
+                if (r % L != lid) continue;
+                float v = wl_half_value((ushort)x);
+                acc[r] = acc[r] + v * lr;
+                acc[P + r] = acc[P + r] + v * lg;
+                acc[2u * P + r] = acc[2u * P + r] + v * lb;
+            }
+            streamed += e - b;
+            bytes += 4u * (e - b) + 4u;
+        }
+    }
+    for (uint r = lid; r < tl.nrows; r += L) {
+        float4 f = row_factor[tl.row0 + r];
+        row_out[tl.row0 + r] = (float4)(acc[r] * f.x, acc[P + r] * f.y, acc[2u * P + r] * f.z, 0.0f);
+    }
+    if (lid == 0) {
+        touched[2 * t] = streamed;
+        touched[2 * t + 1] = bytes;
+    }
+}
+
+/* pixel_rows: {first row, row count} per pixel; row_factor.w the row's coverage. Rows are summed
+ * in file order; the background fills the part of the footprint no row covers. */
+__kernel void wl_relight_resolve(__global const uint *pixel_rows, __global const float4 *row_out,
+                                 __global const float4 *row_factor,
+                                 __global const float *background, const uint has_background,
+                                 const uint pixels, __global float *out)
+{
+    const uint p = get_global_id(0);
+    if (p >= pixels) return;
+    const uint first = pixel_rows[2 * p], count = pixel_rows[2 * p + 1];
+    float r = 0.0f, g = 0.0f, b = 0.0f, cov = 0.0f;
+    for (uint i = first; i < first + count; i++) {
+        float4 v = row_out[i];
+        r = r + v.x;
+        g = g + v.y;
+        b = b + v.z;
+        cov = cov + row_factor[i].w;
+    }
+    if (has_background) {
+        float w = max(0.0f, 1.0f - cov);
+        r = r + w * background[3 * p];
+        g = g + w * background[3 * p + 1];
+        b = b + w * background[3 * p + 2];
+    }
+    out[3 * p] = r;
+    out[3 * p + 1] = g;
+    out[3 * p + 2] = b;
+}

@@ -1,0 +1,51 @@
+# Error ladder of one environment under the three bases of `relight approx`, at K = 9, 25, 100,
+# 400 terms: SH errors do not increase with K (projection is orthogonal up to quadrature),
+# linear-wavelet errors fall, and with WAVELET_WINS the non-linear wavelets at 100 terms beat both
+# linear bases at 100. Prints one table row per basis.
+# -DRELIGHT=<relight> -DENV=<file> -DCUBE=<n> [-DWAVELET_WINS=1]
+if(NOT EXISTS "${ENV}")
+  message(FATAL_ERROR "${ENV} is missing (real HDRIs: run data/fetch.sh)")
+endif()
+function(approx basis k outvar)
+  execute_process(COMMAND ${RELIGHT} approx ${ENV} --cube ${CUBE} --terms ${k} --basis ${basis}
+    RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "relight approx --basis ${basis} --terms ${k} failed (${rc}):\n${out}\n${err}")
+  endif()
+  if(NOT out MATCHES "lighting_rel_l2=([0-9.eE+-]+)\n?$")
+    message(FATAL_ERROR "no lighting_rel_l2 as the last line:\n${out}")
+  endif()
+  set(e ${CMAKE_MATCH_1})
+  # LESS and GREATER_EQUAL compare as doubles; NaN or inf fail them.
+  if(NOT e GREATER_EQUAL 0 OR NOT e LESS_EQUAL 1.0001)
+    message(FATAL_ERROR "${basis} at ${k}: error ${e} is not in [0, 1]")
+  endif()
+  set(${outvar} ${e} PARENT_SCOPE)
+endfunction()
+
+get_filename_component(name ${ENV} NAME_WE)
+foreach(basis wavelet sh linear-wavelet)
+  set(prev 2)
+  set(row "")
+  foreach(k 9 25 100 400)
+    approx(${basis} ${k} e)
+    string(APPEND row " ${e}")
+    set(err_${basis}_${k} ${e})
+    if(basis STREQUAL "sh" AND e GREATER prev)
+      message(FATAL_ERROR "sh: error ${e} at K = ${k} exceeds ${prev} at the previous K")
+    endif()
+    if(basis STREQUAL "linear-wavelet" AND NOT e LESS prev)
+      message(FATAL_ERROR "linear-wavelet: error ${e} at k = ${k} does not fall below ${prev}")
+    endif()
+    set(prev ${e})
+  endforeach()
+  message("table ${name} ${basis}:${row}")
+endforeach()
+if(WAVELET_WINS)
+  foreach(other sh linear-wavelet)
+    if(NOT err_wavelet_100 LESS err_${other}_100)
+      message(FATAL_ERROR "${name}: wavelets at 100 terms (${err_wavelet_100}) do not beat "
+                          "${other} at 100 (${err_${other}_100})")
+    endif()
+  endforeach()
+endif()

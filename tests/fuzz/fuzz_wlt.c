@@ -1,0 +1,92 @@
+/* libFuzzer entry point for the .wlt parser (lib/wlt.c): any input either fails with a message
+ * or yields a view whose every access the relight kernel makes stays inside the input. The same
+ * function is replayed over tests/fuzz/corpus by replay_wlt.c in ctest. */
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "wlt.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+/* The kernel's reads for a k = 6 n^2 frame, on the host, so a sanitizer sees any overrun:
+ * whole slabs (padding included, as the float16 loads read them) and packed entries. */
+static uint64_t walk(const wl_wlt_view *v)
+{
+    uint64_t sum = 0;
+    const uint32_t R = v->meta.tile_rows;
+    for (uint32_t t = 0; t < v->tiles; t++) {
+        wl_wlt_tile tl;
+        wl_wlt_tile_get(v, t, &tl);
+        for (uint32_t c = 0; c < tl.columns; c++) {
+            uint32_t col, begin, end;
+            int dense = wl_wlt_tile_column(&tl, c, &col, &begin, &end);
+            if (dense) {
+                if (2 * (end - begin) != tl.slab_halves) __builtin_trap();
+                for (uint32_t r = 0; r < tl.slab_halves; r++) {
+                    uint16_t h;
+                    memcpy(&h, tl.payload + 4 * (size_t)begin + 2 * (size_t)r, 2);
+                    if (h && t * R + r >= v->rows) __builtin_trap();
+                    sum += h + col;
+                }
+                continue;
+            }
+            for (uint32_t e = begin; e < end; e++) {
+                uint32_t w;
+                memcpy(&w, tl.payload + 4 * (size_t)e, 4);
+                uint32_t row = t * R + (w >> 16);
+                if (row >= v->rows || (w >> 16) >= R) __builtin_trap();
+                sum += (w & 0xffff) + col;
+            }
+        }
+    }
+    for (uint64_t p = 0; p < v->pixels; p++) {
+        uint32_t first, count;
+        memcpy(&first, v->pixels_data + 8 * p, 4);
+        memcpy(&count, v->pixels_data + 8 * p + 4, 4);
+        for (uint32_t r = first; r < first + count; r++) sum += v->rows_data[24 * (size_t)r];
+    }
+    return sum;
+}
+
+static void parse_and_walk(const uint8_t *data, size_t size)
+{
+    wl_wlt_view v;
+    wl_wlt_error e;
+    e.message[0] = 0;
+    wl_result r = wl_wlt_parse(data, size, &v, &e);
+    if (r != WL_OK && (e.code != r || !e.message[0])) __builtin_trap(); /* a failure says why */
+    if (r == WL_OK) {
+        volatile uint64_t sink = walk(&v);
+        (void)sink;
+    }
+}
+
+/* Checksums would stop almost every mutation at the first check; recomputing them lets the
+ * fuzzer reach the structural checks, which are what guard against crafted files. */
+static void fix_checksums(uint8_t *b, size_t size)
+{
+    if (size < WL_WLT_HEADER_BYTES) return;
+    for (unsigned s = 0; s < WL_WLT_SECTIONS; s++) {
+        uint64_t off, bytes;
+        memcpy(&off, b + 640 + 24 * s, 8);
+        memcpy(&bytes, b + 640 + 24 * s + 8, 8);
+        if (off > size || bytes > size - off) continue;
+        uint32_t c = wl_crc32(0, b + off, (size_t)bytes);
+        memcpy(b + 640 + 24 * s + 16, &c, 4);
+    }
+    uint32_t c = wl_crc32(0, b, WL_WLT_HEADER_BYTES - 4);
+    memcpy(b + WL_WLT_HEADER_BYTES - 4, &c, 4);
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    parse_and_walk(data, size);
+    uint8_t *fixed = malloc(size ? size : 1);
+    if (!fixed) return 0;
+    memcpy(fixed, data, size);
+    fix_checksums(fixed, size);
+    parse_and_walk(fixed, size);
+    free(fixed);
+    return 0;
+}

@@ -1,0 +1,27 @@
+# Transport precompute and brute-force reference (labels precompute, e2e). test_precompute reads
+# the .wlt back through lib/wlt.c, compiled in since the library does not export its parser.
+wl_add_test(test_precompute SOURCES test_precompute.c ${PROJECT_SOURCE_DIR}/lib/wlt.c
+  LABELS precompute e2e TIMEOUT 600)
+target_include_directories(test_precompute PRIVATE ${PROJECT_SOURCE_DIR}/lib)
+target_link_libraries(test_precompute PRIVATE Threads::Threads)
+
+set(_e2e @SRC@/tests/e2e)
+wl_add_cli_test(cli_precompute_plane LABELS precompute e2e
+  COMMAND precompute ${_e2e}/plane.xml -o p.wlt --cube 8 --samples 2 -D res=4
+  EXPECT_OUT "16 rows \\(0 resumed\\).*occlusion rays/s")
+wl_add_cli_test(cli_precompute_vertex LABELS precompute e2e
+  COMMAND precompute ${_e2e}/plane.xml -o v.wlt --cube 4 --mode vertex EXPECT_OUT "4 rows")
+wl_add_cli_test(cli_precompute_bench_rays LABELS precompute e2e
+  COMMAND precompute ${_e2e}/plane.xml -o b.wlt --cube 8 -D size=1 --bench-rays
+  EXPECT_OUT "bench-rays: precompute [0-9.e+]+ rays/s .*raw rtcOccluded1 loop [0-9.e+]+ rays/s")
+wl_add_cli_test(cli_reference_plane LABELS precompute e2e
+  COMMAND reference ${_e2e}/plane.xml --cube 8 --samples 2 -o r.exr -D res=4 EXPECT_OUT "4x4.*r.exr")
+wl_add_cli_test(cli_precompute_no_shapes LABELS precompute e2e
+  COMMAND precompute ${_e2e}/no_shapes.xml -o x.wlt EXPECT_RC 1 EXPECT_ERR "no <shape>")
+wl_add_cli_test(cli_precompute_rgb_fresnel LABELS precompute e2e
+  COMMAND precompute ${_e2e}/gold_rgb.xml -o x.wlt EXPECT_RC 1
+  EXPECT_ERR "material \"gold\".*does not factor")
+wl_add_cli_test(cli_precompute_bad_cube LABELS precompute e2e
+  COMMAND precompute ${_e2e}/plane.xml -o x.wlt --cube 3 EXPECT_RC 2 EXPECT_ERR "--cube wants")
+wl_add_cli_test(cli_reference_bad_cube LABELS precompute e2e
+  COMMAND reference ${_e2e}/plane.xml -o x.exr --cube 0 EXPECT_RC 2 EXPECT_ERR "--cube wants")

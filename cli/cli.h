@@ -45,6 +45,8 @@ void cli_progress_init(cli_progress *p);
 int cli_progress_cb(void *user, uint64_t done, uint64_t total);
 void cli_progress_end(cli_progress *p); /* ends the bar's line */
 int cli_interrupted(void);
+/* Prints the scene's notes (elements ignored because they do not change the image) to stderr. */
+void cli_scene_notes(wl_scene scene);
 
 int cmd_devices(int argc, char **argv);
 int cmd_env(int argc, char **argv);

@@ -159,3 +159,9 @@ void cli_progress_end(cli_progress *p)
     if (p->drawn) fputc('\n', stderr);
     p->drawn = 0;
 }
+
+void cli_scene_notes(wl_scene scene)
+{
+    size_t n = wl_scene_note_count(scene);
+    for (size_t i = 0; i < n; i++) fprintf(stderr, "relight: note: %s\n", wl_scene_note(scene, i));
+}

@@ -133,6 +133,7 @@ int cmd_precompute(int argc, char **argv)
         wl_context_release(ctx);
         goto done;
     }
+    cli_scene_notes(scene);
     cli_progress pg;
     cli_progress_init(&pg);
     po.progress = cli_progress_cb;

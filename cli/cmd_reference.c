@@ -112,6 +112,7 @@ int cmd_reference(int argc, char **argv)
     memset(&info, 0, sizeof info);
     info.size = sizeof info;
     wl_result r = wl_scene_load(ctx, scene_path, &so, &scene);
+    if (r == WL_OK) cli_scene_notes(scene);
     if (r == WL_OK) r = wl_scene_get_info(scene, &info);
     if (r == WL_OK) r = wl_environment_from_scene(scene, env_path, &env);
     if (r == WL_OK) {

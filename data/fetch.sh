@@ -2,6 +2,7 @@
 # Extracts the sample data from Debian packages, without committing it:
 #   data/hdri/*.exr    the 8 CC0 studio-light HDRIs of blender-data (1024x512 lat-long)
 #   data/meshes/*.off  the sample meshes of libcgal-demo (bunny00.off, armadillo.off, ...)
+#   data/meshes/bunny.ply  bunny00.off converted by Assimp (Mitsuba reads PLY, not OFF)
 # Uses apt-get download and dpkg -x into data/.cache; does nothing when the files are there.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -36,6 +37,11 @@ if [ ! -f "$here/meshes/bunny00.off" ]; then
       --wildcards 'data/meshes/*.off' --strip-components=2
   rm -rf "$here/meshes" && mv "$here/meshes.tmp" "$here/meshes"
   rm -rf "$cache/libcgal-demo"
+fi
+
+if [ ! -f "$here/meshes/bunny.ply" ]; then
+  assimp export "$here/meshes/bunny00.off" "$here/meshes/bunny.ply.tmp" -fplyb >/dev/null
+  mv "$here/meshes/bunny.ply.tmp" "$here/meshes/bunny.ply"
 fi
 
 n_hdri=$(ls "$here"/hdri/*.exr | wc -l)

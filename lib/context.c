@@ -338,20 +338,19 @@ static int find_source(const char *name)
     return -1;
 }
 
-/* Builds kernels/<name>.cl with kernels/common.cl prepended; on failure the message carries
- * the device's build log. */
-static wl_result build_program(wl_context ctx, int index, cl_program *out)
+wl_result wl_build_program(wl_context ctx, const char *name, const char *src, size_t len,
+                           cl_program *out)
 {
     int common = find_source("common");
     const char *srcs[2];
     size_t lens[2];
     cl_uint ns = 0;
-    if (common >= 0 && common != index) {
+    if (common >= 0 && strcmp(name, "common") != 0) {
         srcs[ns] = (const char *)wl_kernel_sources[common].data;
         lens[ns++] = wl_kernel_sources[common].size;
     }
-    srcs[ns] = (const char *)wl_kernel_sources[index].data;
-    lens[ns++] = wl_kernel_sources[index].size;
+    srcs[ns] = src;
+    lens[ns++] = len;
 
     cl_int err;
     cl_program prog = clCreateProgramWithSource(ctx->cl, ns, srcs, lens, &err);
@@ -366,9 +365,8 @@ static wl_result build_program(wl_context ctx, int index, cl_program *out)
             clGetProgramBuildInfo(prog, ctx->device, CL_PROGRAM_BUILD_LOG, log_size, log, NULL);
             log[log_size] = 0;
         }
-        wl_fail(ctx, WL_ERROR_KERNEL_BUILD, "building kernels/%s.cl for %s failed (%s):\n%s",
-                wl_kernel_sources[index].name, ctx->desc.name, wl_cl_error_name(err),
-                log ? log : "(no build log)");
+        wl_fail(ctx, WL_ERROR_KERNEL_BUILD, "building kernels/%s.cl for %s failed (%s):\n%s", name,
+                ctx->desc.name, wl_cl_error_name(err), log ? log : "(no build log)");
         free(log);
         clReleaseProgram(prog);
         return WL_ERROR_KERNEL_BUILD;
@@ -387,7 +385,10 @@ wl_result wl_get_kernel(wl_context ctx, const char *program, const char *name, c
     int index = find_source(program);
     if (index < 0 || index >= WL_MAX_PROGRAMS)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "no kernel program \"%s\" is embedded", program);
-    if (!ctx->programs[index]) WL_CHECK(build_program(ctx, index, &ctx->programs[index]));
+    if (!ctx->programs[index])
+        WL_CHECK(wl_build_program(ctx, wl_kernel_sources[index].name,
+                                  (const char *)wl_kernel_sources[index].data,
+                                  wl_kernel_sources[index].size, &ctx->programs[index]));
     if (ctx->kernel_count == WL_MAX_KERNELS)
         return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "kernel cache full (WL_MAX_KERNELS)");
     cl_int err;

@@ -69,6 +69,11 @@ const char *wl_cl_error_name(cl_int err);
         if (wl_r_ != WL_OK) return wl_r_;                                               \
     } while (0)
 
+/* Builds the OpenCL source src (kernels/common.cl prepended) as the program `name`; on failure
+ * the message names kernels/<name>.cl and the device, and carries the device's build log. */
+wl_result wl_build_program(wl_context ctx, const char *name, const char *src, size_t len,
+                           cl_program *out);
+
 /* The kernel `name` from program `program` (a kernels/<program>.cl file), built on first use and
  * cached in the context. */
 wl_result wl_get_kernel(wl_context ctx, const char *program, const char *name, cl_kernel *out);

@@ -1,7 +1,8 @@
 /* relight demo: the built-in default. Precomputes a small built-in scene (a glossy sphere and a
  * diffuse box on a ground plane) under the procedural sky (a small, very bright sun), relights
  * it with 0.1%, 1% and all of the lighting's wavelet terms under each selection scheme, prints
- * the lighting and image errors, and writes the 1% magnitude image. */
+ * the lighting and image errors, and writes a comparison image: columns all terms, 0.1%, 1%;
+ * one row per scheme. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -47,6 +48,16 @@ static int write_text(const char *path, const char *text)
     int bad = fputs(text, f) < 0;
     bad |= fclose(f) != 0;
     return bad ? -1 : 0;
+}
+
+#define GAP 2u
+
+/* Copies a w x h RGB image into cell (col, row) of the comparison image. */
+static void blit(float *dst, unsigned dst_w, unsigned col, unsigned row, const float *src, unsigned w, unsigned h)
+{
+    for (unsigned y = 0; y < h; y++)
+        memcpy(dst + ((size_t)(row * (h + GAP) + y) * dst_w + col * (w + GAP)) * 3, src + (size_t)y * w * 3,
+               (size_t)w * 3 * sizeof *src);
 }
 
 static double image_rel_l2(const float *a, const float *ref, size_t count)
@@ -151,7 +162,8 @@ int cmd_demo(int argc, char **argv)
     bg = malloc(pix * 3 * sizeof *bg);
     ref = malloc(pix * 3 * sizeof *ref);
     img = malloc(pix * 3 * sizeof *img);
-    shown = malloc(pix * 3 * sizeof *shown);
+    const unsigned cw = info.width, ch = info.height, mw = 3 * cw + 2 * GAP, mh = 3 * ch + 2 * GAP;
+    shown = calloc((size_t)mw * mh * 3, sizeof *shown);
     if (!bg || !ref || !img || !shown) {
         fprintf(stderr, "relight demo: out of memory\n");
         goto cleanup;
@@ -188,16 +200,16 @@ int cmd_demo(int argc, char **argv)
                 cli_fail(ctx, r, "relighting");
                 goto cleanup;
             }
-            if (s == 0 && p == 1) memcpy(shown, img, pix * 3 * sizeof *img);
+            if (p == 0) blit(shown, mw, 0, (unsigned)s, ref, cw, ch);
+            blit(shown, mw, (unsigned)p + 1, (unsigned)s, img, cw, ch);
             printf("%-10s %7zu %6.1f%% %16.6g %16.6g %10.2f\n", wl_select_scheme_name(schemes[s]), k, 100 * shares[p], lerr,
                    image_rel_l2(img, ref, pix * 3), st.total_ms);
         }
-    if ((r = wl_image_write(ctx, out, shown, info.width, info.height, (float)exposure)) != WL_OK) {
+    if ((r = wl_image_write(ctx, out, shown, mw, mh, (float)exposure)) != WL_OK) {
         cli_fail(ctx, r, "writing the image");
         goto cleanup;
     }
-    printf("wrote %s: the scene relit with 1%% of the terms (magnitude); image errors are against all %zu terms\n", out,
-           total);
+    printf("wrote %s: columns all %zu terms | 0.1%% | 1%%; rows magnitude, transport, area\n", out, total);
     rc = CLI_OK;
 cleanup:
     free(sky);

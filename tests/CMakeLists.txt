@@ -24,13 +24,13 @@ endfunction()
 # wl_add_cli_test(name [LABELS ...] COMMAND args...): runs the relight driver through
 # tests/run_cli.cmake, which also checks its exit code, output and files (see that script).
 function(wl_add_cli_test name)
-  cmake_parse_arguments(T "" "EXPECT_RC;EXPECT_OUT;EXPECT_ERR" "LABELS;COMMAND" ${ARGN})
+  cmake_parse_arguments(T "" "EXPECT_RC;EXPECT_OUT;EXPECT_ERR" "LABELS;COMMAND;EXPECT_FILES" ${ARGN})
   if(NOT DEFINED T_EXPECT_RC)
     set(T_EXPECT_RC 0)
   endif()
   add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -DRELIGHT=$<TARGET_FILE:relight>
     "-DARGS=${T_COMMAND}" -DEXPECT_RC=${T_EXPECT_RC} "-DEXPECT_OUT=${T_EXPECT_OUT}"
-    "-DEXPECT_ERR=${T_EXPECT_ERR}" -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR}/cli-${name}
+    "-DEXPECT_ERR=${T_EXPECT_ERR}" "-DEXPECT_FILES=${T_EXPECT_FILES}" -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR}/cli-${name}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/run_cli.cmake)
   set(labels cli ${T_LABELS})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "${WL_TEST_ENV}" LABELS "${labels}")

@@ -24,3 +24,7 @@ target_link_libraries(test_build_log PRIVATE OpenCL::OpenCL PkgConfig::OIIO Thre
 wl_target_warnings(test_build_log)
 add_test(NAME test_build_log COMMAND test_build_log)
 set_tests_properties(test_build_log PROPERTIES ENVIRONMENT "${WL_TEST_ENV}" LABELS "unit;api")
+
+# The built-in default, small: precompute, relight under each scheme, write the comparison.
+wl_add_cli_test(cli_demo LABELS e2e COMMAND demo --size 24 --cube 8 -o demo.png
+  EXPECT_OUT "magnitude +1 .*area +4 .*wrote demo.png" EXPECT_FILES demo.png)

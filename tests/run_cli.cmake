@@ -1,5 +1,6 @@
 # Runs `relight ARGS` in WORKDIR and checks: exit code == EXPECT_RC; stdout matches the regex
-# EXPECT_OUT; stderr matches the regex EXPECT_ERR (each if given). "@SRC@" in ARGS stands for
+# EXPECT_OUT; stderr matches the regex EXPECT_ERR; each file of EXPECT_FILES exists in WORKDIR
+# and is not empty (each if given). "@SRC@" in ARGS stands for
 # the source tree.
 file(REMOVE_RECURSE ${WORKDIR})
 file(MAKE_DIRECTORY ${WORKDIR})
@@ -16,3 +17,12 @@ endif()
 if(EXPECT_ERR AND NOT err MATCHES "${EXPECT_ERR}")
   message(FATAL_ERROR "stderr does not match: ${EXPECT_ERR}")
 endif()
+foreach(f IN LISTS EXPECT_FILES)
+  if(NOT EXISTS "${WORKDIR}/${f}")
+    message(FATAL_ERROR "${f} was not written")
+  endif()
+  file(SIZE "${WORKDIR}/${f}" size)
+  if(size EQUAL 0)
+    message(FATAL_ERROR "${f} is empty")
+  endif()
+endforeach()

@@ -35,7 +35,7 @@ int cmd_precompute(int argc, char **argv)
                    "Traces the transport of SCENE (Mitsuba 3 XML) with Embree: image mode (the\n"
                    "scene's camera, S x S samples per pixel, diffuse and roughconductor) or vertex\n"
                    "mode (one row per mesh vertex, diffuse). Writes T.wlt and T.wlt.miss (image)\n"
-                   "or T.wlt.ply (vertex). Defaults: --cube 32 --samples 1 --threshold 0.01.\n"
+                   "or T.wlt.ply (vertex). Defaults: --cube 32 --samples 1 --threshold 0.0015 (docs/TRANSPORT.md).\n"
                    "Ctrl-C stops after the current chunk; --resume continues.\n",
                    USAGE);
             rc = CLI_OK;

@@ -1,0 +1,25 @@
+# The image error of render --terms K against --terms all falls as K grows, for each selection
+# scheme (T2.wlt of the e2e_data fixture, 1536 terms). Bounds: strictly decreasing over
+# K = 10, 50, 200, 1000, and at K = 1000 below LAST_MAX (measured, with margin).
+include(${CMAKE_CURRENT_LIST_DIR}/e2e_common.cmake)
+file(REMOVE_RECURSE ${WORK})
+file(MAKE_DIRECTORY ${WORK})
+e2e_relight(render ${DATA}/T2.wlt --terms all -o all.exr)
+set(report "")
+foreach(sel magnitude transport area)
+  set(prev "")
+  foreach(k 10 50 200 1000)
+    e2e_relight(render ${DATA}/T2.wlt --terms ${k} --select ${sel} -o ${sel}_${k}.exr)
+    e2e_diff(d ${sel}_${k}.exr all.exr)
+    string(APPEND report "${sel} K=${k} rel_l2=${d_rel_l2}\n")
+    if(prev AND NOT d_rel_l2 LESS prev)
+      message(FATAL_ERROR "${sel}: the error at K=${k} (${d_rel_l2}) is not below the one at "
+        "fewer terms (${prev})")
+    endif()
+    set(prev ${d_rel_l2})
+  endforeach()
+  if(NOT prev LESS ${LAST_MAX})
+    message(FATAL_ERROR "${sel}: error ${prev} at K=1000 exceeds ${LAST_MAX}")
+  endif()
+endforeach()
+message("error ladder:\n${report}")

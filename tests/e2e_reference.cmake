@@ -1,0 +1,35 @@
+# render --terms all against the brute-force reference (same scene, cube, S, envmap with its
+# to_world rotation and scale 0.7): the stored transport times the full lighting must give the
+# reference image up to the thresholding (0.0015 per row), half quantization (~2^-11 per entry)
+# and, for S > 1, the precompute's one-sub-cell-per-sample estimate (PRECOMPUTE.md: at
+# silhouettes and shadow edges it differs from the reference's every-sub-cell-per-sample sum).
+# S (1 or 2), ENV (optional: --env image, to check that it keeps the scene's transform).
+include(${CMAKE_CURRENT_LIST_DIR}/e2e_common.cmake)
+file(REMOVE_RECURSE ${WORK})
+file(MAKE_DIRECTORY ${WORK})
+set(scene ${SRC}/tests/e2e/sphere_cube.xml -D envfile=${DATA}/sun.exr)
+set(envarg)
+if(ENV)
+  set(envarg --env ${DATA}/${ENV})
+endif()
+e2e_relight(render ${DATA}/T${S}.wlt ${envarg} --terms all -o all.exr)
+e2e_relight(reference ${scene} ${envarg} --cube 16 --samples ${S} -o ref.exr)
+if(S EQUAL 1)
+  # measured 8.8e-5 (1.3e-5 for the means); 7.0e-5 of it is the half quantization (threshold 0)
+  e2e_diff(d all.exr ref.exr --max-rel-l2 1e-3 --max-mean-rel 2e-4)
+else()
+  # measured 2.7e-3 (6e-5 for the means), the same with threshold 0: all of it is the
+  # sub-cell sampling at edges
+  e2e_diff(d all.exr ref.exr --max-rel-l2 8e-3 --max-mean-rel 1e-3)
+endif()
+if(ENV)
+  # The same lighting without the scene's to_world and scale (rotation 0, scale 1) must not
+  # match: --env really keeps the transform, and the bound above can tell the two apart.
+  e2e_relight(reference ${scene} -D envangle=0 -D envscale=1 ${envarg} --cube 16
+    --samples ${S} -o ref_untransformed.exr)
+  e2e_diff(u all.exr ref_untransformed.exr)
+  if(NOT u_rel_l2 GREATER 0.05)
+    message(FATAL_ERROR "render --env matches the reference without the scene's transform "
+      "(rel_l2 ${u_rel_l2}): the transform is not applied")
+  endif()
+endif()

@@ -45,6 +45,12 @@ void cli_progress_init(cli_progress *p);
 int cli_progress_cb(void *user, uint64_t done, uint64_t total);
 void cli_progress_end(cli_progress *p); /* ends the bar's line */
 int cli_interrupted(void);
+/* Benchmark helpers: a monotonic clock in seconds; the median of v (sorts v); the relative L2
+ * error of a against ref over count floats, in double (0 when both are zero). */
+double cli_now(void);
+double cli_median(double *v, size_t n);
+double cli_image_rel_l2(const float *a, const float *ref, size_t count);
+
 /* Prints the scene's notes (elements ignored because they do not change the image) to stderr. */
 void cli_scene_notes(wl_scene scene);
 

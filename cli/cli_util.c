@@ -165,3 +165,28 @@ void cli_scene_notes(wl_scene scene)
     size_t n = wl_scene_note_count(scene);
     for (size_t i = 0; i < n; i++) fprintf(stderr, "relight: note: %s\n", wl_scene_note(scene, i));
 }
+
+double cli_now(void) { return mono_s(); }
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+double cli_median(double *v, size_t n)
+{
+    qsort(v, n, sizeof *v, cmp_double);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double cli_image_rel_l2(const float *a, const float *ref, size_t count)
+{
+    double num = 0, den = 0;
+    for (size_t i = 0; i < count; i++) {
+        double d = (double)a[i] - ref[i];
+        num += d * d;
+        den += (double)ref[i] * ref[i];
+    }
+    return den > 0 ? sqrt(num / den) : (num > 0 ? INFINITY : 0);
+}

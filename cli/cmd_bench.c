@@ -16,41 +16,6 @@ static const char *USAGE =
     "relight bench T.wlt [--env ENV] [--terms 10,20,50,...] [--select magnitude,transport,area]\n"
     "       [--reps R] [--csv OUT.csv] [--device SEL]";
 
-/* Bytes the product streams per touched entry: the entry's row in its tile (uint8) and its
- * half value (docs/TRANSPORT.md). Column searches and the lighting are not counted. */
-#define ENTRY_BYTES 3.0
-
-static double now_s(void)
-{
-    struct timespec ts;
-    timespec_get(&ts, TIME_UTC);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static double median(double *v, size_t n)
-{
-    qsort(v, n, sizeof *v, cmp_double);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-/* Relative L2 over all pixels and channels, in double. */
-static double image_rel_l2(const float *a, const float *ref, size_t count)
-{
-    double num = 0, den = 0;
-    for (size_t i = 0; i < count; i++) {
-        double d = (double)a[i] - ref[i];
-        num += d * d;
-        den += (double)ref[i] * ref[i];
-    }
-    return den > 0 ? sqrt(num / den) : (num > 0 ? INFINITY : 0);
-}
-
 /* Splits "a,b,c" in place; returns the count (at most cap). */
 static size_t split(char *s, char **out, size_t cap)
 {
@@ -70,11 +35,11 @@ static double time_sgemv(size_t rows, size_t cols, unsigned reps)
         for (size_t i = 0; i < cols; i++) x[i] = 1.0f / (float)(i + 1);
         cblas_sgemv(CblasRowMajor, CblasNoTrans, (int)rows, (int)cols, 1.0f, a, (int)cols, x, 1, 0.0f, y, 1);
         for (unsigned r = 0; r < reps; r++) {
-            double t0 = now_s();
+            double t0 = cli_now();
             cblas_sgemv(CblasRowMajor, CblasNoTrans, (int)rows, (int)cols, 1.0f, a, (int)cols, x, 1, 0.0f, y, 1);
-            t[r] = now_s() - t0;
+            t[r] = cli_now() - t0;
         }
-        med = median(t, reps);
+        med = cli_median(t, reps);
     }
     free(a);
     free(x);
@@ -224,18 +189,18 @@ int cmd_bench(int argc, char **argv)
             if (r == WL_OK) r = wl_relight(t, light, bg, img, NULL);
             for (unsigned long long i = 0; r == WL_OK && i < reps; i++) {
                 /* A whole frame, queued as an application would: one wait at the end. */
-                double t0 = now_s();
+                double t0 = cli_now();
                 r = wl_lighting_set_env(light, cube);
                 if (r == WL_OK) r = wl_lighting_select(light, k, schemes[s], NULL);
                 if (r == WL_OK) r = wl_relight(t, light, bg, img, NULL);
-                tf[i] = now_s() - t0;
+                tf[i] = cli_now() - t0;
                 /* The same stages, each waited for. */
-                if (r == WL_OK) { t0 = now_s(); r = wl_lighting_set_env(light, cube); }
+                if (r == WL_OK) { t0 = cli_now(); r = wl_lighting_set_env(light, cube); }
                 if (r == WL_OK) r = wl_finish(ctx);
-                tt[i] = now_s() - t0;
-                if (r == WL_OK) { t0 = now_s(); r = wl_lighting_select(light, k, schemes[s], NULL); }
+                tt[i] = cli_now() - t0;
+                if (r == WL_OK) { t0 = cli_now(); r = wl_lighting_select(light, k, schemes[s], NULL); }
                 if (r == WL_OK) r = wl_finish(ctx);
-                ts[i] = now_s() - t0;
+                ts[i] = cli_now() - t0;
                 if (r == WL_OK) r = wl_relight(t, light, bg, img, &st);
                 tr[i] = 1e-3 * (st.product_ms + st.resolve_ms);
             }
@@ -251,11 +216,11 @@ int cmd_bench(int argc, char **argv)
                 cli_fail(ctx, r, "benchmarking a frame");
                 goto done;
             }
-            double frame = 1e3 * median(tf, reps), transform = 1e3 * median(tt, reps);
-            double sel = 1e3 * median(ts, reps), rel = 1e3 * median(tr, reps);
-            double prod_gbps = st.product_ms > 0 ? ENTRY_BYTES * (double)st.nnz_touched / (st.product_ms * 1e-3) * 1e-9 : 0;
+            double frame = 1e3 * cli_median(tf, reps), transform = 1e3 * cli_median(tt, reps);
+            double sel = 1e3 * cli_median(ts, reps), rel = 1e3 * cli_median(tr, reps);
+            double prod_gbps = st.product_ms > 0 ? (double)st.bytes_streamed / (st.product_ms * 1e-3) * 1e-9 : 0;
             double ratio = st.nnz_touched ? (double)info.rows * (double)total / (double)st.nnz_touched : INFINITY;
-            double err = image_rel_l2(img, ref, pix * 3);
+            double err = cli_image_rel_l2(img, ref, pix * 3);
             printf("%-10s %6zu %9.3f %9.3f %9.3f %9.3f %12.4g %12.4g %12llu %8.2f %9.0f\n", select_list[s], st.terms,
                    frame, transform, sel, rel, err, light_err, (unsigned long long)st.nnz_touched, prod_gbps, ratio);
             if (csv)
@@ -263,8 +228,9 @@ int cmd_bench(int argc, char **argv)
                         transform, sel, rel, err, light_err, (unsigned long long)st.nnz_touched, prod_gbps, ratio);
         }
     }
-    printf("relight_gbps counts %.0f bytes per touched entry over the product kernel's time, against the triad's %.2f GB/s;\n"
-           "dense/x is the dense product's multiply-adds over the entries touched.\n", ENTRY_BYTES, gbps);
+    printf("relight_gbps: bytes the product streamed (dense slabs, sparse entries, matched column descriptors,\n"
+           "row factors and sums; docs/TRANSPORT.md) over the product kernel's time, against the triad's %.2f GB/s;\n"
+           "dense/x: the dense product's multiply-adds over the entries touched.\n", gbps);
     if (csv) {
         char tmp[4200];
         snprintf(tmp, sizeof tmp, "%s.tmp", csv_path);

@@ -13,25 +13,6 @@ static const char *USAGE =
     "relight bench-lighting [--cube N] [--terms K|P%] [--select S] [--reps R] [--rows M] "
     "[--row-cube N] [--device SEL]";
 
-static double now_s(void)
-{
-    struct timespec ts;
-    timespec_get(&ts, TIME_UTC);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static double median(double *v, size_t n)
-{
-    qsort(v, n, sizeof *v, cmp_double);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 int cmd_bench_lighting(int argc, char **argv)
 {
     const char *device = NULL, *terms = "1%", *select = "magnitude";
@@ -96,22 +77,22 @@ int cmd_bench_lighting(int argc, char **argv)
 
     /* 1. Upload + forward Haar + selection of one RGB cubemap, as a frame does it. */
     for (unsigned long long i = 0; i < reps && r == WL_OK; i++) {
-        double t0 = now_s();
+        double t0 = cli_now();
         r = wl_lighting_set_env(light, cube);
         if (r == WL_OK) r = wl_lighting_select(light, k, scheme, NULL);
         if (r == WL_OK) r = wl_finish(ctx);
-        t[i] = now_s() - t0;
+        t[i] = cli_now() - t0;
     }
-    double frame_ms = 1e3 * median(t, reps);
+    double frame_ms = 1e3 * cli_median(t, reps);
     /* The upload alone, so the device-side share can be read off. */
     size_t cube_bytes = total * 3 * sizeof(float);
     if (r == WL_OK) r = wl_buffer_create(ctx, cube_bytes, &up);
     for (unsigned long long i = 0; i < reps && r == WL_OK; i++) {
-        double t0 = now_s();
+        double t0 = cli_now();
         r = wl_buffer_write(up, 0, cube_bytes, wl_cubemap_data(cube));
-        t[i] = now_s() - t0;
+        t[i] = cli_now() - t0;
     }
-    double upload_ms = 1e3 * median(t, reps);
+    double upload_ms = 1e3 * cli_median(t, reps);
     if (r == WL_OK) r = wl_lighting_get(light, &sparse);
     if (r != WL_OK) {
         cli_fail(ctx, r, "timing the lighting");
@@ -147,16 +128,16 @@ int cmd_bench_lighting(int argc, char **argv)
     }
     unsigned batch_reps = 10;
     for (unsigned i = 0; r == WL_OK && i <= batch_reps; i++) {
-        double t0 = now_s();
+        double t0 = cli_now();
         r = wl_haar_forward_buffer(ctx, (unsigned)row_n, rows, in, out);
         if (r == WL_OK) r = wl_finish(ctx);
-        if (i > 0) t[i - 1] = now_s() - t0; /* run 0 is warm-up */
+        if (i > 0) t[i - 1] = cli_now() - t0; /* run 0 is warm-up */
     }
     if (r != WL_OK) {
         cli_fail(ctx, r, "timing the batched transform");
         goto done;
     }
-    double batch_s = median(t, batch_reps);
+    double batch_s = cli_median(t, batch_reps);
     double batch_gbps = 2.0 * (double)bytes / batch_s * 1e-9; /* each row read once, written once */
     printf("batched Haar: %llu rows of 6x%llux%llu (%.0f MiB in, %.0f MiB out), median of %u: %.2f ms, "
            "%.2f GB/s = %.0f%% of triad; target >= 50%%: %s\n",

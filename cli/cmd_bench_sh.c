@@ -10,25 +10,6 @@
 
 static const char *USAGE = "relight bench-sh [--cube N] [--terms K] [--reps R] [--device SEL]";
 
-static double now_s(void)
-{
-    struct timespec ts;
-    timespec_get(&ts, TIME_UTC);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static double median(double *v, size_t n)
-{
-    qsort(v, n, sizeof *v, cmp_double);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 int cmd_bench_sh(int argc, char **argv)
 {
     const char *device = NULL;
@@ -70,25 +51,25 @@ int cmd_bench_sh(int argc, char **argv)
     float *d = wl_cubemap_data(cube);
     for (size_t i = 0; i < wl_cubemap_texel_count(cube) * 3; i++) d[i] = (float)((i * 2654435761u) % 1000) * 1e-3f;
     /* The first projection builds the table and compiles the work-group functions. */
-    double t0 = now_s();
+    double t0 = cli_now();
     if ((r = wl_sh_basis_project(b, cube, c)) != WL_OK) {
         cli_fail(ctx, r, "projecting");
         goto done;
     }
-    double first = now_s() - t0;
+    double first = cli_now() - t0;
     for (unsigned long long k = 0; k < reps; k++) {
-        t0 = now_s();
+        t0 = cli_now();
         if ((r = wl_sh_basis_project(b, cube, c)) != WL_OK) {
             cli_fail(ctx, r, "projecting");
             goto done;
         }
-        times[k] = now_s() - t0;
-        t0 = now_s();
+        times[k] = cli_now() - t0;
+        t0 = cli_now();
         if ((r = wl_sh_basis_reconstruct(b, c, &back)) != WL_OK) {
             cli_fail(ctx, r, "reconstructing");
             goto done;
         }
-        rtimes[k] = now_s() - t0;
+        rtimes[k] = cli_now() - t0;
         wl_cubemap_release(back);
         back = NULL;
     }
@@ -97,7 +78,7 @@ int cmd_bench_sh(int argc, char **argv)
         cli_fail(ctx, r, "measuring bandwidth");
         goto done;
     }
-    double med = median(times, reps), rmed = median(rtimes, reps);
+    double med = cli_median(times, reps), rmed = cli_median(rtimes, reps);
     double table = (double)wl_sh_basis_table_bytes(b);
     double texel_bytes = 6.0 * (double)n * (double)n * 3.0 * 4.0;
     printf("command: relight bench-sh --cube %llu --terms %llu --reps %llu\n", n, K, reps);

@@ -60,17 +60,6 @@ static void blit(float *dst, unsigned dst_w, unsigned col, unsigned row, const f
                (size_t)w * 3 * sizeof *src);
 }
 
-static double image_rel_l2(const float *a, const float *ref, size_t count)
-{
-    double num = 0, den = 0;
-    for (size_t i = 0; i < count; i++) {
-        double d = (double)a[i] - ref[i];
-        num += d * d;
-        den += (double)ref[i] * ref[i];
-    }
-    return den > 0 ? sqrt(num / den) : 0;
-}
-
 int cmd_demo(int argc, char **argv)
 {
     const char *out = "demo.png", *device = NULL;
@@ -203,7 +192,7 @@ int cmd_demo(int argc, char **argv)
             if (p == 0) blit(shown, mw, 0, (unsigned)s, ref, cw, ch);
             blit(shown, mw, (unsigned)p + 1, (unsigned)s, img, cw, ch);
             printf("%-10s %7zu %6.1f%% %16.6g %16.6g %10.2f\n", wl_select_scheme_name(schemes[s]), k, 100 * shares[p], lerr,
-                   image_rel_l2(img, ref, pix * 3), st.total_ms);
+                   cli_image_rel_l2(img, ref, pix * 3), st.total_ms);
         }
     if ((r = wl_image_write(ctx, out, shown, mw, mh, (float)exposure)) != WL_OK) {
         cli_fail(ctx, r, "writing the image");

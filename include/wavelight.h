@@ -435,6 +435,8 @@ typedef struct wl_relight_stats {
     double product_ms;     /* the sparse product kernel */
     double resolve_ms;     /* rows to pixels, background */
     double total_ms;       /* the whole call, transfers included */
+    uint64_t bytes_streamed; /* by the product: slabs, entries and matched column descriptors,
+                                row factors read and row sums written */
 } wl_relight_stats;
 
 /* One frame: the product of t with the last selection of l (same context and cube size; k = 6 n^2

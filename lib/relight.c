@@ -10,6 +10,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <stddef.h>
+
 #include "wl_internal.h"
 #include "wlt.h"
 
@@ -294,6 +296,9 @@ static wl_result relight_run(wl_transport t, wl_lighting l, cl_mem bg, cl_mem ou
         stats->product_ms = 1e3 * (t1 - t0);
         stats->resolve_ms = 1e3 * (t2 - t1);
         stats->total_ms = 1e3 * (t2 - t0);
+        /* Fields added after the first release are filled only when the caller's struct has them. */
+        if (stats->size >= offsetof(wl_relight_stats, bytes_streamed) + sizeof stats->bytes_streamed)
+            stats->bytes_streamed = payload + t->last_rows_bytes;
     }
     return WL_OK;
 }

@@ -3,7 +3,8 @@
 set(WL_POCL_CACHE ${PROJECT_BINARY_DIR}/pocl-cache)
 file(MAKE_DIRECTORY ${WL_POCL_CACHE})
 set(WL_TEST_ENV "POCL_CACHE_DIR=${WL_POCL_CACHE}" "WL_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
-    "WL_BINARY_DIR=${PROJECT_BINARY_DIR}")
+    "WL_BINARY_DIR=${PROJECT_BINARY_DIR}"
+    "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp:print_suppressions=0")
 
 # wl_add_test(name SOURCES a.c ... [LABELS l ...] [ARGS ...])
 # Builds tests/<sources> into an executable linked with the library and the test helpers.

@@ -539,7 +539,13 @@ static void test_memory_bound(void)
     printf("memory: peak RSS grew %ld MB for a %.0f MB dense matrix; %.3g occlusion rays/s\n",
            grew_mb, dense_mb, st.occlusion_rays / st.trace_s);
     CHECK(st.rows == 96 * 96);
+#if defined(__SANITIZE_ADDRESS__)
+    /* ASan keeps up to 256 MB of freed memory in quarantine, so RSS says little there; the
+     * release suite holds the real bound. */
+    CHECK(grew_mb < 400);
+#else
     CHECK(grew_mb < 80);
+#endif
     wl_scene_release(s);
 }
 

@@ -816,8 +816,10 @@ wl_result wl_wlt_journal_append(wl_wlt_journal *j, const wl_wlt_chunk *c, wl_wlt
         put32(q, 24, c->nnz[i]);
     }
     size_t at = JROW_BYTES * c->rows;
-    memcpy(p + at, c->index, 4 * nnz);
-    memcpy(p + at + 4 * nnz, c->value, 2 * nnz);
+    if (nnz) { /* all-zero chunks (occluded pixels) come with no arrays at all */
+        memcpy(p + at, c->index, 4 * nnz);
+        memcpy(p + at + 4 * nnz, c->value, 2 * nnz);
+    }
     memcpy(p + align_up(at + 6 * nnz, 8), c->importance, 8 * j->N);
     uint8_t h[JREC_BYTES];
     memcpy(h, MAGIC_RECORD, 4);
@@ -946,7 +948,7 @@ static uint64_t tb_emit(tile_builder *b, uint32_t *nc_out, uint32_t *nw_out, int
         b->block = p;
         b->block_cap = (size_t)bytes;
     }
-    memset(b->block, 0, (size_t)bytes);
+    if (bytes) memset(b->block, 0, (size_t)bytes); /* an empty tile has no block yet */
     uint8_t *pl = b->block + payload_at;
     uint32_t run = 0;
     for (uint32_t c = 0; c < nc; c++) {

@@ -43,9 +43,8 @@ typedef struct latlong {
 
 /* Bilinear in (u, v) with column c at u = (c + 0.5) / W (periodic across the seam) and row r at
  * v = r / (H - 1) (rows are samples from pole to pole, clamped): Mitsuba 3's eval_spectrum. */
-static void latlong_eval(const latlong *img, double u, double v, double out[3])
+void wl_latlong_eval(const float *rgb, unsigned w, unsigned h, double u, double v, double out[3])
 {
-    unsigned w = img->w, h = img->h;
     double x = u * w - 0.5, fx = floor(x), t = x - fx;
     long c0 = (long)fx;
     if (c0 < 0) c0 += (long)w;
@@ -57,8 +56,8 @@ static void latlong_eval(const latlong *img, double u, double v, double out[3])
     unsigned r0 = (unsigned)y;
     if (r0 > h - 2) r0 = h - 2;
     double s = y - r0;
-    const float *p00 = img->rgb + ((size_t)r0 * w + (size_t)c0) * 3;
-    const float *p10 = img->rgb + ((size_t)r0 * w + (size_t)c1) * 3;
+    const float *p00 = rgb + ((size_t)r0 * w + (size_t)c0) * 3;
+    const float *p10 = rgb + ((size_t)r0 * w + (size_t)c1) * 3;
     const float *p01 = p00 + (size_t)w * 3, *p11 = p10 + (size_t)w * 3;
     for (int c = 0; c < 3; c++) {
         double top = (1 - t) * p00[c] + t * p10[c], bot = (1 - t) * p01[c] + t * p11[c];
@@ -140,7 +139,7 @@ static void *filter_rows(void *arg)
                 wsum[i] += w;
                 for (unsigned f = 0; f < 6; f++) {
                     double val[3];
-                    latlong_eval(job->img, uv[f][0], uv[f][1], val);
+                    wl_latlong_eval(job->img->rgb, job->img->w, job->img->h, uv[f][0], uv[f][1], val);
                     double *o = acc + ((size_t)f * n + i) * 3;
                     o[0] += w * val[0];
                     o[1] += w * val[1];
@@ -237,7 +236,7 @@ wl_result wl_cubemap_to_latlong(wl_cubemap cube, unsigned width, float *rgb_out)
     unsigned h = width / 2, n = cube->n;
     for (unsigned r = 0; r < h; r++)
         for (unsigned c = 0; c < width; c++) {
-            /* Where Mitsuba reproduces the pixel's value exactly (see latlong_eval). */
+            /* Where Mitsuba reproduces the pixel's value exactly (see wl_latlong_eval). */
             double d[3];
             wl_latlong_to_dir((c + 0.5) / width, (double)r / (h - 1), d);
             float fd[3] = {(float)d[0], (float)d[1], (float)d[2]};

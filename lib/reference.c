@@ -137,30 +137,6 @@ wl_result wl_environment_from_scene(wl_scene scene, const char *env_path, wl_env
                                                                                     : black, out);
 }
 
-/* Mitsuba 3's eval_spectrum: bilinear with column c at u = (c + 0.5) / W (periodic) and row r at
- * v = r / (H - 1) (clamped), the same as lib/envmap.c's filter evaluates. */
-static void latlong_eval(const float *rgb, unsigned w, unsigned h, double u, double v, double out[3])
-{
-    double x = u * w - 0.5, fx = floor(x), t = x - fx;
-    long c0 = (long)fx;
-    if (c0 < 0) c0 += (long)w;
-    if (c0 >= (long)w) c0 -= (long)w;
-    long c1 = c0 + 1 == (long)w ? 0 : c0 + 1;
-    double y = v * (h - 1);
-    if (!(y > 0)) y = 0;
-    if (y > h - 1) y = h - 1;
-    unsigned r0 = (unsigned)y;
-    if (r0 > h - 2) r0 = h - 2;
-    double s = y - r0;
-    const float *p00 = rgb + ((size_t)r0 * w + (size_t)c0) * 3;
-    const float *p10 = rgb + ((size_t)r0 * w + (size_t)c1) * 3;
-    const float *p01 = p00 + (size_t)w * 3, *p11 = p10 + (size_t)w * 3;
-    for (int c = 0; c < 3; c++) {
-        double top = (1 - t) * p00[c] + t * p10[c], bot = (1 - t) * p01[c] + t * p11[c];
-        out[c] = (1 - s) * top + s * bot;
-    }
-}
-
 /* Unscaled radiance along world direction d (need not be unit). */
 static void env_lookup(const struct wl_environment_t *e, const double d[3], double rgb[3])
 {
@@ -169,7 +145,7 @@ static void env_lookup(const struct wl_environment_t *e, const double d[3], doub
                    m[6] * d[0] + m[7] * d[1] + m[8] * d[2]};
     double u, v;
     wl_dir_to_latlong(l, &u, &v);
-    latlong_eval(e->image, e->w, e->h, u, v, rgb);
+    wl_latlong_eval(e->image, e->w, e->h, u, v, rgb);
 }
 
 void wl_environment_eval(wl_environment env, const double dir[3], double rgb[3])

@@ -125,6 +125,11 @@ wl_result wl_lighting_device_selection(wl_lighting l, cl_mem *index, cl_mem *rgb
 wl_context wl_lighting_context(wl_lighting l);
 unsigned wl_lighting_cube_size(wl_lighting l);
 
+/* The environment image as Mitsuba 3's envmap interpolates it (lib/envmap.c): bilinear in
+ * (u, v) with column c at u = (c + 0.5) / w, periodic, and row r at v = r / (h - 1), clamped.
+ * rgb is w x h interleaved RGB; shared by the cube filter and the reference's lookups. */
+void wl_latlong_eval(const float *rgb, unsigned w, unsigned h, double u, double v, double out[3]);
+
 /* Validates a cube size: a power of two in [1, WL_CUBE_MAX]. */
 wl_result wl_check_cube_size(wl_context ctx, unsigned n);
 

@@ -51,6 +51,37 @@ double cli_now(void);
 double cli_median(double *v, size_t n);
 double cli_image_rel_l2(const float *a, const float *ref, size_t count);
 
+/* What every frame of a precomputed image needs: the transport, its environment (the scene's own,
+ * or env_path's image with the scene's to_world and scale), the environment's world-frame cubemap
+ * and the background seen through each pixel's missed samples (the T.wlt.miss file). */
+typedef struct cli_frame_inputs {
+    wl_transport t;
+    wl_transport_info info;
+    wl_environment env;
+    wl_cubemap cube;
+    float *background; /* width x height x 3 */
+} cli_frame_inputs;
+
+/* CLI_OK, or CLI_FAIL after printing why (cmd names the subcommand). Close it either way. */
+int cli_frame_inputs_open(wl_context ctx, const char *cmd, const char *wlt_path, const char *env_path,
+                          cli_frame_inputs *f);
+void cli_frame_inputs_close(cli_frame_inputs *f); /* releases everything, zeroes f */
+
+/* The options of the commands that read a scene: --cube N, --samples S, --threads T and
+ * -D name=value (as Mitsuba's), with the same checks and messages everywhere. */
+#define CLI_MAX_DEFINES 64
+typedef struct cli_scene_args {
+    unsigned cube, samples, threads; /* 0: not given */
+    wl_define defines[CLI_MAX_DEFINES];
+    size_t define_count;
+} cli_scene_args;
+
+/* Takes argv[*i] and its value if it is one of those options (advancing *i past the value) and
+ * returns 1; returns 0 for any other argument; on a bad value prints the usage error, sets *rc
+ * and returns -1. */
+int cli_scene_arg(const char *cmd, const char *usage, int argc, char **argv, int *i, cli_scene_args *s, int *rc);
+void cli_scene_args_free(cli_scene_args *s);
+
 /* Prints the scene's notes (elements ignored because they do not change the image) to stderr. */
 void cli_scene_notes(wl_scene scene);
 

@@ -190,3 +190,97 @@ double cli_image_rel_l2(const float *a, const float *ref, size_t count)
     }
     return den > 0 ? sqrt(num / den) : (num > 0 ? INFINITY : 0);
 }
+
+int cli_frame_inputs_open(wl_context ctx, const char *cmd, const char *wlt_path, const char *env_path,
+                          cli_frame_inputs *f)
+{
+    memset(f, 0, sizeof *f);
+    f->info.size = sizeof f->info;
+    wl_result r;
+    if ((r = wl_transport_load(ctx, wlt_path, &f->t)) != WL_OK || (r = wl_transport_get_info(f->t, &f->info)) != WL_OK)
+        return cli_fail(ctx, r, "loading the transport");
+    if (f->info.mode != WL_TRANSPORT_IMAGE) {
+        fprintf(stderr, "relight %s: %s is a vertex-mode transport; only image-mode ones are relit into images\n",
+                cmd, wlt_path);
+        return CLI_FAIL;
+    }
+    const char *envp = env_path ? env_path : f->info.envmap;
+    if (!envp || !*envp) {
+        fprintf(stderr, "relight %s: %s was precomputed without an envmap; give --env ENV\n", cmd, wlt_path);
+        return CLI_FAIL;
+    }
+    size_t pix = (size_t)f->info.width * f->info.height;
+    if (!(f->background = malloc(pix * 3 * sizeof *f->background))) {
+        fprintf(stderr, "relight %s: out of memory\n", cmd);
+        return CLI_FAIL;
+    }
+    char miss[4096];
+    snprintf(miss, sizeof miss, "%s.miss", wlt_path);
+    if ((r = wl_environment_load(ctx, envp, f->info.envmap_scale, f->info.envmap_to_world, &f->env)) != WL_OK)
+        return cli_fail(ctx, r, "loading the environment");
+    if ((r = wl_environment_cubemap(f->env, f->info.n, &f->cube)) != WL_OK ||
+        (r = wl_background_from_misses(f->env, miss, f->info.width, f->info.height, f->background)) != WL_OK)
+        return cli_fail(ctx, r, "preparing the lighting");
+    return CLI_OK;
+}
+
+void cli_frame_inputs_close(cli_frame_inputs *f)
+{
+    free(f->background);
+    wl_cubemap_release(f->cube);
+    wl_environment_release(f->env);
+    wl_transport_release(f->t);
+    memset(f, 0, sizeof *f);
+}
+
+int cli_scene_arg(const char *cmd, const char *usage, int argc, char **argv, int *i, cli_scene_args *s, int *rc)
+{
+    const char *arg = argv[*i];
+    if (*i + 1 >= argc) return 0;
+    const char *val = argv[*i + 1];
+    unsigned long long v;
+    if (!strcmp(arg, "--cube")) {
+        if (cli_parse_uint(val, WL_CUBE_MAX, &v) || v == 0 || (v & (v - 1))) {
+            *rc = cli_usage(cmd, usage, "--cube wants a power of two up to %d, not \"%s\"", WL_CUBE_MAX, val);
+            return -1;
+        }
+        s->cube = (unsigned)v;
+    } else if (!strcmp(arg, "--samples")) {
+        if (cli_parse_uint(val, WL_MAX_SAMPLES, &v) || v == 0) {
+            *rc = cli_usage(cmd, usage, "--samples wants 1 to %d, not \"%s\"", WL_MAX_SAMPLES, val);
+            return -1;
+        }
+        s->samples = (unsigned)v;
+    } else if (!strcmp(arg, "--threads")) {
+        if (cli_parse_uint(val, 64, &v) || v == 0) {
+            *rc = cli_usage(cmd, usage, "--threads wants 1 to 64, not \"%s\"", val);
+            return -1;
+        }
+        s->threads = (unsigned)v;
+    } else if (!strcmp(arg, "-D")) {
+        const char *eq = strchr(val, '=');
+        if (!eq || eq == val || s->define_count == CLI_MAX_DEFINES) {
+            *rc = cli_usage(cmd, usage, "-D wants name=value, not \"%s\"", val);
+            return -1;
+        }
+        char *copy = strdup(val);
+        if (!copy) {
+            *rc = CLI_FAIL;
+            return -1;
+        }
+        copy[eq - val] = 0; /* one allocation holds "name\0value" */
+        s->defines[s->define_count].name = copy;
+        s->defines[s->define_count].value = copy + (eq - val) + 1;
+        s->define_count++;
+    } else {
+        return 0;
+    }
+    (*i)++;
+    return 1;
+}
+
+void cli_scene_args_free(cli_scene_args *s)
+{
+    for (size_t i = 0; i < s->define_count; i++) free((char *)s->defines[i].name);
+    s->define_count = 0;
+}

@@ -83,43 +83,28 @@ int cmd_bench(int argc, char **argv)
     wl_context ctx;
     if (cli_context(device, &ctx)) return CLI_FAIL;
     int rc = CLI_FAIL;
-    wl_transport t = NULL;
-    wl_environment env = NULL;
-    wl_cubemap cube = NULL, approx = NULL;
+    cli_frame_inputs fi;
+    wl_cubemap approx = NULL;
     wl_lighting light = NULL;
-    float *bg = NULL, *ref = NULL, *img = NULL;
+    float *ref = NULL, *img = NULL;
     double *times = calloc(4 * reps, sizeof *times);
     FILE *csv = NULL;
-    wl_transport_info info = {0};
-    info.size = sizeof info;
     wl_result r;
-    if ((r = wl_transport_load(ctx, path, &t)) != WL_OK || (r = wl_transport_get_info(t, &info)) != WL_OK) {
-        cli_fail(ctx, r, path);
-        goto done;
-    }
-    if (info.mode != WL_TRANSPORT_IMAGE) {
-        fprintf(stderr, "relight bench: %s: only image-mode transports are benchmarked\n", path);
-        goto done;
-    }
+    if (cli_frame_inputs_open(ctx, "bench", path, env_path, &fi) != CLI_OK) goto done;
+    /* Short names for what every stage below reads. */
+    wl_transport t = fi.t;
+    const wl_transport_info info = fi.info;
+    wl_cubemap cube = fi.cube;
+    const float *bg = fi.background;
     const char *envp = env_path ? env_path : info.envmap;
-    if (!envp || !*envp) {
-        fprintf(stderr, "relight bench: %s has no envmap of its own; give --env ENV\n", path);
-        goto done;
-    }
     size_t pix = (size_t)info.width * info.height, total = 6 * (size_t)info.n * info.n;
-    bg = malloc(pix * 3 * sizeof *bg);
     ref = malloc(pix * 3 * sizeof *ref);
     img = malloc(pix * 3 * sizeof *img);
-    char miss[4096];
-    snprintf(miss, sizeof miss, "%s.miss", path);
-    if (!times || !bg || !ref || !img) {
+    if (!times || !ref || !img) {
         fprintf(stderr, "relight bench: out of memory\n");
         goto done;
     }
-    if ((r = wl_environment_load(ctx, envp, info.envmap_scale, info.envmap_to_world, &env)) != WL_OK ||
-        (r = wl_environment_cubemap(env, info.n, &cube)) != WL_OK ||
-        (r = wl_background_from_misses(env, miss, info.width, info.height, bg)) != WL_OK ||
-        (r = wl_lighting_create(ctx, info.n, &light)) != WL_OK) {
+    if ((r = wl_lighting_create(ctx, info.n, &light)) != WL_OK) {
         cli_fail(ctx, r, "preparing the lighting");
         goto done;
     }
@@ -252,13 +237,10 @@ done:
         remove(tmp);
     }
     free(times);
-    free(bg);
     free(ref);
     free(img);
     wl_lighting_release(light);
-    wl_cubemap_release(cube);
-    wl_environment_release(env);
-    wl_transport_release(t);
+    cli_frame_inputs_close(&fi);
     wl_context_release(ctx);
     return rc;
 }

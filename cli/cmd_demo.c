@@ -98,11 +98,10 @@ int cmd_demo(int argc, char **argv)
     int rc = CLI_FAIL;
     const unsigned sky_w = 1024;
     float *sky = malloc((size_t)sky_w * (sky_w / 2) * 3 * sizeof(float));
-    float *bg = NULL, *ref = NULL, *img = NULL, *shown = NULL;
+    float *ref = NULL, *img = NULL, *shown = NULL;
     wl_scene scene = NULL;
-    wl_transport t = NULL;
-    wl_environment env = NULL;
-    wl_cubemap cube = NULL, approx = NULL;
+    cli_frame_inputs fi = {0};
+    wl_cubemap approx = NULL;
     wl_lighting light = NULL;
     wl_result r;
     if (cli_context(device, &ctx)) goto cleanup;
@@ -138,29 +137,25 @@ int cmd_demo(int argc, char **argv)
         cli_fail(ctx, r, "precomputing the built-in scene");
         goto cleanup;
     }
-    wl_transport_info info = {0};
-    info.size = sizeof info;
-    if ((r = wl_transport_load(ctx, wlt_path, &t)) != WL_OK || (r = wl_transport_get_info(t, &info)) != WL_OK) {
-        cli_fail(ctx, r, "loading the transport");
-        goto cleanup;
-    }
+    /* The scene's own envmap: the sky written above. */
+    if (cli_frame_inputs_open(ctx, "demo", wlt_path, NULL, &fi) != CLI_OK) goto cleanup;
+    wl_transport t = fi.t;
+    const wl_transport_info info = fi.info;
+    wl_cubemap cube = fi.cube;
+    const float *bg = fi.background;
     size_t total = 6 * (size_t)info.n * info.n, pix = (size_t)info.width * info.height;
     printf("precompute: %llux%llu pixels, cube 6x%llux%llu, %zu rows, %.2f%% non-zero, %.1f MiB, %.1f s (%.1f M occlusion rays/s)\n",
            res, res, n, n, info.rows, 100.0 * (double)info.nnz / ((double)info.rows * (double)total),
            (double)info.bytes / (1 << 20), ps.total_s, ps.trace_s > 0 ? 1e-6 * (double)ps.occlusion_rays / ps.trace_s : 0);
-    bg = malloc(pix * 3 * sizeof *bg);
     ref = malloc(pix * 3 * sizeof *ref);
     img = malloc(pix * 3 * sizeof *img);
     const unsigned cw = info.width, ch = info.height, mw = 3 * cw + 2 * GAP, mh = 3 * ch + 2 * GAP;
     shown = calloc((size_t)mw * mh * 3, sizeof *shown);
-    if (!bg || !ref || !img || !shown) {
+    if (!ref || !img || !shown) {
         fprintf(stderr, "relight demo: out of memory\n");
         goto cleanup;
     }
-    if ((r = wl_environment_load(ctx, sky_path, info.envmap_scale, info.envmap_to_world, &env)) != WL_OK ||
-        (r = wl_environment_cubemap(env, info.n, &cube)) != WL_OK ||
-        (r = wl_background_from_misses(env, miss_path, info.width, info.height, bg)) != WL_OK ||
-        (r = wl_lighting_create(ctx, info.n, &light)) != WL_OK || (r = wl_lighting_set_env(light, cube)) != WL_OK ||
+    if ((r = wl_lighting_create(ctx, info.n, &light)) != WL_OK || (r = wl_lighting_set_env(light, cube)) != WL_OK ||
         (r = wl_lighting_select(light, total, WL_SELECT_MAGNITUDE, NULL)) != WL_OK ||
         (r = wl_relight(t, light, bg, ref, NULL)) != WL_OK) {
         cli_fail(ctx, r, "relighting");
@@ -202,14 +197,11 @@ int cmd_demo(int argc, char **argv)
     rc = CLI_OK;
 cleanup:
     free(sky);
-    free(bg);
     free(ref);
     free(img);
     free(shown);
     wl_lighting_release(light);
-    wl_cubemap_release(cube);
-    wl_environment_release(env);
-    wl_transport_release(t);
+    cli_frame_inputs_close(&fi);
     wl_scene_release(scene);
     wl_context_release(ctx);
     /* The temporary folder holds only what we wrote; leave nothing behind. */

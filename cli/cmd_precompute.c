@@ -21,15 +21,15 @@ int cmd_precompute(int argc, char **argv)
 {
     const char *scene_path = NULL, *out = NULL, *device = NULL;
     wl_precompute_options po = WL_PRECOMPUTE_OPTIONS_DEFAULT;
-    wl_define defs[64];
-    char *def_buf[64];
-    size_t ndefs = 0;
+    cli_scene_args sa = {0};
     int bench = 0;
     int rc = CLI_OK;
     for (int a = 1; a < argc; a++) {
         const char *arg = argv[a];
         int has_value = a + 1 < argc;
-        unsigned long long v;
+        int took = cli_scene_arg("precompute", USAGE, argc, argv, &a, &sa, &rc);
+        if (took < 0) goto done;
+        if (took) continue;
         if (!strcmp(arg, "--help")) {
             printf("usage: %s\n"
                    "Traces the transport of SCENE (Mitsuba 3 XML) with Embree: image mode (the\n"
@@ -40,26 +40,6 @@ int cmd_precompute(int argc, char **argv)
                    USAGE);
             rc = CLI_OK;
             goto done;
-        } else if (!strcmp(arg, "--cube") && has_value) {
-            if (cli_parse_uint(argv[++a], WL_CUBE_MAX, &v) || v == 0 || (v & (v - 1))) {
-                rc = cli_usage("precompute", USAGE, "--cube wants a power of two up to %d, not \"%s\"",
-                               WL_CUBE_MAX, argv[a]);
-                goto done;
-            }
-            po.cube = (unsigned)v;
-        } else if (!strcmp(arg, "--samples") && has_value) {
-            if (cli_parse_uint(argv[++a], WL_MAX_SAMPLES, &v) || v == 0) {
-                rc = cli_usage("precompute", USAGE, "--samples wants 1 to %d, not \"%s\"",
-                               WL_MAX_SAMPLES, argv[a]);
-                goto done;
-            }
-            po.samples = (unsigned)v;
-        } else if (!strcmp(arg, "--threads") && has_value) {
-            if (cli_parse_uint(argv[++a], 64, &v) || v == 0) {
-                rc = cli_usage("precompute", USAGE, "--threads wants 1 to 64, not \"%s\"", argv[a]);
-                goto done;
-            }
-            po.threads = (unsigned)v;
         } else if (!strcmp(arg, "--threshold") && has_value) {
             if (cli_parse_double(argv[++a], &po.threshold) || po.threshold < 0 || po.threshold > 1) {
                 rc = cli_usage("precompute", USAGE, "--threshold wants a number in [0, 1], not \"%s\"",
@@ -76,21 +56,6 @@ int cmd_precompute(int argc, char **argv)
                 rc = cli_usage("precompute", USAGE, "--mode wants image or vertex, not \"%s\"", m);
                 goto done;
             }
-        } else if (!strcmp(arg, "-D") && has_value) {
-            const char *d = argv[++a], *eq = strchr(d, '=');
-            if (!eq || eq == d || ndefs == 64) {
-                rc = cli_usage("precompute", USAGE, "-D wants name=value, not \"%s\"", d);
-                goto done;
-            }
-            def_buf[ndefs] = strdup(d);
-            if (!def_buf[ndefs]) {
-                rc = CLI_FAIL;
-                goto done;
-            }
-            def_buf[ndefs][eq - d] = 0;
-            defs[ndefs].name = def_buf[ndefs];
-            defs[ndefs].value = def_buf[ndefs] + (eq - d) + 1;
-            ndefs++;
         } else if ((!strcmp(arg, "-o") || !strcmp(arg, "--output")) && has_value) {
             out = argv[++a];
         } else if (!strcmp(arg, "--device") && has_value) {
@@ -118,14 +83,17 @@ int cmd_precompute(int argc, char **argv)
         goto done;
     }
 
+    if (sa.cube) po.cube = sa.cube;
+    if (sa.samples) po.samples = sa.samples;
+    if (sa.threads) po.threads = sa.threads;
     wl_context ctx;
     if (cli_context(device, &ctx) != CLI_OK) {
         rc = CLI_FAIL;
         goto done;
     }
     wl_scene_options so = WL_SCENE_OPTIONS_DEFAULT;
-    so.defines = defs;
-    so.define_count = ndefs;
+    so.defines = sa.defines;
+    so.define_count = sa.define_count;
     wl_scene scene = NULL;
     wl_result r = wl_scene_load(ctx, scene_path, &so, &scene);
     if (r != WL_OK) {
@@ -192,6 +160,6 @@ int cmd_precompute(int argc, char **argv)
     wl_scene_release(scene);
     wl_context_release(ctx);
 done:
-    for (size_t i = 0; i < ndefs; i++) free(def_buf[i]);
+    cli_scene_args_free(&sa);
     return rc;
 }

@@ -16,15 +16,14 @@ int cmd_reference(int argc, char **argv)
 {
     const char *scene_path = NULL, *out = NULL, *device = NULL, *env_path = NULL;
     wl_reference_options ro = WL_REFERENCE_OPTIONS_DEFAULT;
-    ro.cube = 0;
-    wl_define defs[64];
-    char *def_buf[64];
-    size_t ndefs = 0;
+    cli_scene_args sa = {0};
     int rc = CLI_OK;
     for (int a = 1; a < argc; a++) {
         const char *arg = argv[a];
         int has_value = a + 1 < argc;
-        unsigned long long v;
+        int took = cli_scene_arg("reference", USAGE, argc, argv, &a, &sa, &rc);
+        if (took < 0) goto done;
+        if (took) continue;
         if (!strcmp(arg, "--help")) {
             printf("usage: %s\n"
                    "Renders SCENE by brute force: per pixel sample, the camera ray's hit point is\n"
@@ -33,41 +32,6 @@ int cmd_reference(int argc, char **argv)
                    "replaces the scene's environment image (its to_world and scale still apply).\n",
                    USAGE);
             goto done;
-        } else if (!strcmp(arg, "--cube") && has_value) {
-            if (cli_parse_uint(argv[++a], WL_CUBE_MAX, &v) || v == 0 || (v & (v - 1))) {
-                rc = cli_usage("reference", USAGE, "--cube wants a power of two up to %d, not \"%s\"",
-                               WL_CUBE_MAX, argv[a]);
-                goto done;
-            }
-            ro.cube = (unsigned)v;
-        } else if (!strcmp(arg, "--samples") && has_value) {
-            if (cli_parse_uint(argv[++a], WL_MAX_SAMPLES, &v) || v == 0) {
-                rc = cli_usage("reference", USAGE, "--samples wants 1 to %d, not \"%s\"",
-                               WL_MAX_SAMPLES, argv[a]);
-                goto done;
-            }
-            ro.samples = (unsigned)v;
-        } else if (!strcmp(arg, "--threads") && has_value) {
-            if (cli_parse_uint(argv[++a], 64, &v) || v == 0) {
-                rc = cli_usage("reference", USAGE, "--threads wants 1 to 64, not \"%s\"", argv[a]);
-                goto done;
-            }
-            ro.threads = (unsigned)v;
-        } else if (!strcmp(arg, "-D") && has_value) {
-            const char *d = argv[++a], *eq = strchr(d, '=');
-            if (!eq || eq == d || ndefs == 64) {
-                rc = cli_usage("reference", USAGE, "-D wants name=value, not \"%s\"", d);
-                goto done;
-            }
-            def_buf[ndefs] = strdup(d);
-            if (!def_buf[ndefs]) {
-                rc = CLI_FAIL;
-                goto done;
-            }
-            def_buf[ndefs][eq - d] = 0;
-            defs[ndefs].name = def_buf[ndefs];
-            defs[ndefs].value = def_buf[ndefs] + (eq - d) + 1;
-            ndefs++;
         } else if ((!strcmp(arg, "-o") || !strcmp(arg, "--output")) && has_value) {
             out = argv[++a];
         } else if (!strcmp(arg, "--env") && has_value) {
@@ -88,7 +52,7 @@ int cmd_reference(int argc, char **argv)
         rc = cli_usage("reference", USAGE, "no scene");
         goto done;
     }
-    if (!ro.cube) {
+    if (!sa.cube) {
         rc = cli_usage("reference", USAGE, "--cube N is required");
         goto done;
     }
@@ -97,14 +61,17 @@ int cmd_reference(int argc, char **argv)
         goto done;
     }
 
+    ro.cube = sa.cube;
+    if (sa.samples) ro.samples = sa.samples;
+    if (sa.threads) ro.threads = sa.threads;
     wl_context ctx;
     if (cli_context(device, &ctx) != CLI_OK) {
         rc = CLI_FAIL;
         goto done;
     }
     wl_scene_options so = WL_SCENE_OPTIONS_DEFAULT;
-    so.defines = defs;
-    so.define_count = ndefs;
+    so.defines = sa.defines;
+    so.define_count = sa.define_count;
     wl_scene scene = NULL;
     wl_environment env = NULL;
     float *rgb = NULL;
@@ -136,6 +103,6 @@ int cmd_reference(int argc, char **argv)
     wl_scene_release(scene);
     wl_context_release(ctx);
 done:
-    for (size_t i = 0; i < ndefs; i++) free(def_buf[i]);
+    cli_scene_args_free(&sa);
     return rc;
 }

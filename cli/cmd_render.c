@@ -44,72 +44,45 @@ int cmd_render(int argc, char **argv)
     wl_context ctx;
     if (cli_context(device, &ctx)) return CLI_FAIL;
     int rc = CLI_FAIL;
-    wl_transport t = NULL;
-    wl_environment env = NULL;
-    wl_cubemap cube = NULL;
+    cli_frame_inputs fi;
     wl_lighting light = NULL;
-    float *bg = NULL, *img = NULL;
-    wl_transport_info info = {0};
-    info.size = sizeof info;
+    float *img = NULL;
     wl_result r;
-    if ((r = wl_transport_load(ctx, path, &t)) != WL_OK || (r = wl_transport_get_info(t, &info)) != WL_OK) {
-        cli_fail(ctx, r, "loading the transport");
-        goto done;
-    }
-    if (info.mode != WL_TRANSPORT_IMAGE) {
-        fprintf(stderr, "relight render: %s is a vertex-mode transport; render it with relight render-vertex\n", path);
-        goto done;
-    }
-    const char *envp = env_path ? env_path : info.envmap;
-    if (!envp || !*envp) {
-        fprintf(stderr, "relight render: %s was precomputed without an envmap; give --env ENV\n", path);
-        goto done;
-    }
-    size_t total = 6 * (size_t)info.n * info.n, k;
+    if (cli_frame_inputs_open(ctx, "render", path, env_path, &fi) != CLI_OK) goto done;
+    const wl_transport_info *info = &fi.info;
+    size_t total = 6 * (size_t)info->n * info->n, k;
     if (!strcmp(terms, "all")) k = total;
     else if (cli_parse_terms(terms, total, &k)) {
         fprintf(stderr, "relight render: bad --terms \"%s\"\n", terms);
         rc = CLI_USAGE;
         goto done;
     }
-    size_t pix = (size_t)info.width * info.height;
-    char miss[4096];
-    snprintf(miss, sizeof miss, "%s.miss", path);
-    if (!(bg = malloc(pix * 3 * sizeof *bg)) || !(img = malloc(pix * 3 * sizeof *img))) {
+    if (!(img = malloc((size_t)info->width * info->height * 3 * sizeof *img))) {
         fprintf(stderr, "relight render: out of memory\n");
-        goto done;
-    }
-    if ((r = wl_environment_load(ctx, envp, info.envmap_scale, info.envmap_to_world, &env)) != WL_OK) {
-        cli_fail(ctx, r, "loading the environment");
         goto done;
     }
     wl_relight_stats st = {0};
     st.size = sizeof st;
-    if ((r = wl_environment_cubemap(env, info.n, &cube)) != WL_OK ||
-        (r = wl_background_from_misses(env, miss, info.width, info.height, bg)) != WL_OK ||
-        (r = wl_lighting_create(ctx, info.n, &light)) != WL_OK ||
-        (r = wl_lighting_set_env(light, cube)) != WL_OK ||
+    if ((r = wl_lighting_create(ctx, info->n, &light)) != WL_OK ||
+        (r = wl_lighting_set_env(light, fi.cube)) != WL_OK ||
         (r = wl_lighting_select(light, k, scheme,
-                                scheme == WL_SELECT_TRANSPORT ? wl_transport_importance(t) : NULL)) != WL_OK ||
-        (r = wl_relight(t, light, bg, img, &st)) != WL_OK) {
+                                scheme == WL_SELECT_TRANSPORT ? wl_transport_importance(fi.t) : NULL)) != WL_OK ||
+        (r = wl_relight(fi.t, light, fi.background, img, &st)) != WL_OK) {
         cli_fail(ctx, r, "relighting");
         goto done;
     }
-    if ((r = wl_image_write(ctx, out, img, info.width, info.height, (float)exposure)) != WL_OK) {
+    if ((r = wl_image_write(ctx, out, img, info->width, info->height, (float)exposure)) != WL_OK) {
         cli_fail(ctx, r, "writing the image");
         goto done;
     }
     printf("rendered %s: %ux%u, %zu of %zu terms (%s), %llu transport entries touched, product %.2f ms\n", out,
-           info.width, info.height, st.terms, total, wl_select_scheme_name(scheme),
+           info->width, info->height, st.terms, total, wl_select_scheme_name(scheme),
            (unsigned long long)st.nnz_touched, st.product_ms);
     rc = CLI_OK;
 done:
-    free(bg);
     free(img);
     wl_lighting_release(light);
-    wl_cubemap_release(cube);
-    wl_environment_release(env);
-    wl_transport_release(t);
+    cli_frame_inputs_close(&fi);
     wl_context_release(ctx);
     return rc;
 }

@@ -22,6 +22,29 @@ function(wl_add_test name)
   endif()
 endfunction()
 
+# wl_link_internals(target): builds target with the library's objects instead of linking the
+# shared library, so that it reaches internal entry points (lib/*.h) the library does not export.
+function(wl_link_internals target)
+  target_sources(${target} PRIVATE $<TARGET_OBJECTS:wavelight>)
+  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+    ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}/include)
+  target_compile_definitions(${target} PRIVATE CL_TARGET_OPENCL_VERSION=120)
+  target_link_libraries(${target} PRIVATE OpenCL::OpenCL PkgConfig::OIIO Threads::Threads m)
+  wl_target_warnings(${target})
+endfunction()
+
+# wl_add_internal_test(name SOURCES a.c ... [LABELS l ...] [TIMEOUT s]): a test of internals.
+function(wl_add_internal_test name)
+  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  wl_link_internals(${name})
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${WL_TEST_ENV}" LABELS "unit;${T_LABELS}")
+  if(T_TIMEOUT)
+    set_tests_properties(${name} PROPERTIES TIMEOUT ${T_TIMEOUT})
+  endif()
+endfunction()
+
 # wl_add_cli_test(name [LABELS ...] COMMAND args...): runs the relight driver through
 # tests/run_cli.cmake, which also checks its exit code, output and files (see that script).
 function(wl_add_cli_test name)

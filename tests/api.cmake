@@ -16,14 +16,7 @@ wl_add_cli_test(cli_bad_command COMMAND frobnicate EXPECT_RC 2 EXPECT_ERR "unkno
 wl_add_cli_test(cli_bad_device COMMAND approx x.exr --cube 4 --terms 1 --device nosuchdev EXPECT_RC 1 EXPECT_ERR "nosuchdev")
 
 # The internal program builder is not exported, so this test links the library's objects.
-add_executable(test_build_log test_build_log.c $<TARGET_OBJECTS:wavelight>)
-target_include_directories(test_build_log PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
-  ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}/include)
-target_compile_definitions(test_build_log PRIVATE CL_TARGET_OPENCL_VERSION=120)
-target_link_libraries(test_build_log PRIVATE OpenCL::OpenCL PkgConfig::OIIO Threads::Threads m)
-wl_target_warnings(test_build_log)
-add_test(NAME test_build_log COMMAND test_build_log)
-set_tests_properties(test_build_log PROPERTIES ENVIRONMENT "${WL_TEST_ENV}" LABELS "unit;api")
+wl_add_internal_test(test_build_log SOURCES test_build_log.c LABELS api)
 
 # The built-in default, small: precompute, relight under each scheme, write the comparison.
 wl_add_cli_test(cli_demo LABELS e2e COMMAND demo --size 24 --cube 8 -o demo.png

@@ -144,11 +144,71 @@ static void wl_add_sparse(__global const uint *pl, uint b, uint e, float lr, flo
     }
 }
 
+/* Software prefetch where the compiler has it for the device (PoCL's CPU targets); a no-op
+ * elsewhere. */
+#if defined(__clang__) && (defined(__x86_64__) || defined(__aarch64__))
+#define WL_PREFETCH(p) __builtin_prefetch((p), 0, 3)
+#else
+#define WL_PREFETCH(p) ((void)(p))
+#endif
+
+#define WL_WINDOW 16 /* matches found (and their data prefetched) one window ahead of their use */
+
+/* One window of matches: payload word ranges [b, e), selection slots, dense flags. */
+typedef struct wl_window {
+    uint b[WL_WINDOW], e[WL_WINDOW], s[WL_WINDOW];
+    uint dense; /* bit i: match i is a dense slab */
+    uint n;
+} wl_window;
+
+/* Finds the next (up to) WL_WINDOW matches and prefetches every cache line of their data, so
+ * that the loads of one window overlap the arithmetic of the previous one (a frame's slabs are
+ * 512-byte pieces scattered through the tile's block: too short for the hardware prefetcher). */
+static void wl_window_fill(wl_tile tl, uint wide, __global const uint *sel, uint sel_count,
+                           uint slab_words, wl_merge *m, wl_window *w)
+{
+    uint c, s;
+    w->n = 0;
+    w->dense = 0;
+    while (w->n < WL_WINDOW && wl_next_match(tl, wide, sel, sel_count, m, &c, &s)) {
+        const uint d = tl.desc[c], b = c ? tl.desc[c - 1] & ~WL_DENSE_FLAG : 0u;
+        const uint e = (d & WL_DENSE_FLAG) ? b + slab_words : d;
+        w->b[w->n] = b;
+        w->e[w->n] = e;
+        w->s[w->n] = s;
+        if (d & WL_DENSE_FLAG) w->dense |= 1u << w->n;
+        for (uint k = b; k < e; k += 16u) WL_PREFETCH(tl.payload + k);
+        if (e > b) WL_PREFETCH(tl.payload + e - 1u);
+        w->n++;
+    }
+}
+
+/* Adds the queued dense slabs (nb of them) to the chunks [q0, q1): per chunk three float16
+ * accumulators, each slab's 16 halves decoded and multiplied by its light. */
+static void wl_apply_batch(wl_tile tl, __local float *acc, uint P, uint q0, uint q1, uint nb,
+                           const uint *boff, const float *br, const float *bg, const float *bb)
+{
+    for (uint q = q0; q < q1; q++) {
+        __local float *pr = acc + 16u * q;
+        float16 R = vload16(0, pr), G = vload16(0, pr + P), B = vload16(0, pr + 2u * P);
+        for (uint i = 0; i < nb; i++) {
+            __global const ushort *slab = (__global const ushort *)(tl.payload + boff[i]);
+            float16 v = wl_half_value16(vload16(q, slab));
+            R = R + v * br[i];
+            G = G + v * bg[i];
+            B = B + v * bb[i];
+        }
+        vstore16(R, 0, pr);
+        vstore16(G, 0, pr + P);
+        vstore16(B, 0, pr + 2u * P);
+    }
+}
+
 /* CPUs: work-item lid owns the 16-row chunks [q0, q1) of the tile; dense columns are applied up
  * to WL_BATCH per pass over a chunk (three float16 accumulators in registers), sparse ones entry
- * by entry. No barriers: nobody touches another's rows. acc: 3 planes of P floats (R, G, B),
- * P = tile_rows rounded up to 16 (slabs carry that padding). touched: {entries, bytes} per
- * tile. */
+ * by entry; matches come a window ahead (wl_window_fill). No barriers: nobody touches another's
+ * rows. acc: 3 planes of P floats (R, G, B), P = tile_rows rounded up to 16 (slabs carry that
+ * padding). touched: {entries, bytes} per tile. */
 __kernel void wl_relight_tiles_chunks(__global const uint *tiles, __global const uchar *blocks,
                                       const uint wide, const uint tile_rows, const uint rows,
                                       __global const uint *sel_index,
@@ -166,50 +226,42 @@ __kernel void wl_relight_tiles_chunks(__global const uint *tiles, __global const
         vstore16((float16)0.0f, 0, acc + P + 16u * q);
         vstore16((float16)0.0f, 0, acc + 2u * P + 16u * q);
     }
-    uint streamed = 0, bytes = 0, nb = 0, c, s;
+    uint streamed = 0, bytes = 0, nb = 0;
     uint boff[WL_BATCH];
     float br[WL_BATCH], bg[WL_BATCH], bb[WL_BATCH];
     wl_merge m = {0u, 0u};
-    for (;;) {
-        int more = wl_next_match(tl, wide, sel_index, sel_count, &m, &c, &s);
-        uint w = more ? tl.desc[c] : 0u, b = more && c ? tl.desc[c - 1] & ~WL_DENSE_FLAG : 0u;
-        int dense = more && (w & WL_DENSE_FLAG);
-        if (dense) {
-            boff[nb] = b;
-            br[nb] = sel_rgb[3 * s];
-            bg[nb] = sel_rgb[3 * s + 1];
-            bb[nb] = sel_rgb[3 * s + 2];
-            nb++;
-            streamed += tl.nrows;
-            bytes += 4u * slab_words + 4u;
-        }
-        /* Flush the batch before a sparse column (order per row) or when full or at the end. */
-        if (nb == WL_BATCH || (nb && !dense)) {
-            for (uint q = q0; q < q1; q++) {
-                __local float *pr = acc + 16u * q;
-                float16 R = vload16(0, pr), G = vload16(0, pr + P), B = vload16(0, pr + 2u * P);
-                for (uint i = 0; i < nb; i++) {
-                    __global const ushort *slab = (__global const ushort *)(tl.payload + boff[i]);
-                    float16 v = wl_half_value16(vload16(q, slab));
-                    R = R + v * br[i];
-                    G = G + v * bg[i];
-                    B = B + v * bb[i];
+    wl_window win[2];
+    uint cur = 0;
+    wl_window_fill(tl, wide, sel_index, sel_count, slab_words, &m, &win[0]);
+    while (win[cur].n) {
+        wl_window_fill(tl, wide, sel_index, sel_count, slab_words, &m, &win[cur ^ 1u]);
+        const wl_window *w = &win[cur];
+        for (uint i = 0; i < w->n; i++) {
+            const uint s = w->s[i], b = w->b[i], e = w->e[i];
+            if (w->dense >> i & 1u) {
+                boff[nb] = b;
+                br[nb] = sel_rgb[3 * s];
+                bg[nb] = sel_rgb[3 * s + 1];
+                bb[nb] = sel_rgb[3 * s + 2];
+                if (++nb == WL_BATCH) {
+                    wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
+                    nb = 0;
                 }
-                vstore16(R, 0, pr);
-                vstore16(G, 0, pr + P);
-                vstore16(B, 0, pr + 2u * P);
+                streamed += tl.nrows;
+                bytes += 4u * slab_words + 4u;
+            } else {
+                /* Flush the batch first: each row sees its columns in ascending order. */
+                if (nb) wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
+                nb = 0;
+                wl_add_sparse(tl.payload, b, e, sel_rgb[3 * s], sel_rgb[3 * s + 1],
+                              sel_rgb[3 * s + 2], acc, P, 16u * q0, 16u * q1);
+                streamed += e - b;
+                bytes += 4u * (e - b) + 4u;
             }
-            nb = 0;
         }
-        if (!more) break;
-        if (!dense) {
-            uint e = w & ~WL_DENSE_FLAG;
-            wl_add_sparse(tl.payload, b, e, sel_rgb[3 * s], sel_rgb[3 * s + 1], sel_rgb[3 * s + 2],
-                          acc, P, 16u * q0, 16u * q1);
-            streamed += e - b;
-            bytes += 4u * (e - b) + 4u;
-        }
+        cur ^= 1u;
     }
+    if (nb) wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
     for (uint r = 16u * q0; r < min(16u * q1, tl.nrows); r++) {
         float4 f = row_factor[tl.row0 + r];
         row_out[tl.row0 + r] = (float4)(acc[r] * f.x, acc[P + r] * f.y, acc[2u * P + r] * f.z, 0.0f);

@@ -2,6 +2,7 @@
  * device once, and per frame launches kernels/relight.cl on a wl_lighting selection: the tiled
  * sparse product, then the row-to-pixel resolve with the background. */
 #define _POSIX_C_SOURCE 200809L
+#define _DEFAULT_SOURCE /* MADV_HUGEPAGE */
 #include <errno.h>
 #include <fcntl.h>
 #include <stdlib.h>
@@ -27,6 +28,8 @@ struct wl_transport_t {
                                   frame: the merge reads only parts of them) */
     uint64_t last_payload, last_rows_bytes;
     cl_mem tiles_dir, blocks, row_factor, pixel_rows, row_out, touched, background, out;
+    void *blocks_host;         /* CPU devices: the host memory behind `blocks` (see upload) */
+    size_t blocks_host_bytes;
 };
 
 static const char *const section_names[WL_WLT_SECTIONS] = {"rows", "pixels", "importance",
@@ -38,6 +41,7 @@ void wl_transport_release(wl_transport t)
     cl_mem m[] = {t->tiles_dir, t->blocks, t->row_factor, t->pixel_rows,
                   t->row_out, t->touched, t->background, t->out};
     for (size_t i = 0; i < sizeof m / sizeof m[0]; i++) wl_mem_free(m[i]);
+    if (t->blocks_host) munmap(t->blocks_host, t->blocks_host_bytes);
     free(t->importance);
     free(t->touched_host);
     wl_context_release(t->ctx);
@@ -49,6 +53,36 @@ static wl_result alloc_upload(wl_context ctx, size_t bytes, const void *src, cl_
 {
     WL_CHECK(wl_mem_alloc(ctx, bytes ? bytes : 64, out));
     if (bytes && src) WL_CHECK(wl_mem_write(ctx, *out, 0, bytes, src));
+    return WL_OK;
+}
+
+/* The tiles on a CPU device: host memory of our own, 2 MiB aligned with transparent huge pages
+ * asked for, wrapped by CL_MEM_USE_HOST_PTR (no second copy). A frame reads a few hundred
+ * 512-byte slabs scattered through each tile's block of megabytes; with 4 KiB pages nearly every
+ * slab costs a TLB miss and a page walk (nested in a VM), which bounded the product more than the
+ * bytes did (docs/TRANSPORT.md, "Measured"). Other devices copy into device memory. */
+static wl_result alloc_blocks(wl_transport t, const void *src, size_t bytes, const char *path)
+{
+    wl_context ctx = t->ctx;
+    if (!ctx->desc.is_cpu || bytes == 0) return alloc_upload(ctx, bytes, src, &t->blocks);
+    const size_t huge = (size_t)2 << 20, size = (bytes + huge - 1) / huge * huge;
+    uint8_t *raw = mmap(NULL, size + huge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (raw == MAP_FAILED)
+        return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: cannot allocate %.1f MiB for its tiles: %s",
+                       path, (double)bytes / 1048576.0, strerror(errno));
+    /* Keep only a 2 MiB aligned window of the mapping. */
+    uint8_t *p = (uint8_t *)(((uintptr_t)raw + huge - 1) & ~(uintptr_t)(huge - 1));
+    if (p > raw) munmap(raw, (size_t)(p - raw));
+    if (p + size < raw + size + huge) munmap(p + size, (size_t)(raw + size + huge - (p + size)));
+#ifdef MADV_HUGEPAGE
+    madvise(p, size, MADV_HUGEPAGE); /* advice only: without THP it is still correct */
+#endif
+    memcpy(p, src, bytes);
+    t->blocks_host = p;
+    t->blocks_host_bytes = size;
+    cl_int err;
+    t->blocks = clCreateBuffer(ctx->cl, CL_MEM_READ_ONLY | CL_MEM_USE_HOST_PTR, bytes, p, &err);
+    if (err != CL_SUCCESS) return wl_cl_fail(ctx, err, "clCreateBuffer (tiles in host memory)");
     return WL_OK;
 }
 
@@ -78,7 +112,7 @@ static wl_result upload(wl_transport t, const wl_wlt_view *v, const char *path)
     free(factor);
     WL_CHECK(res);
     WL_CHECK(alloc_upload(ctx, v->sec_bytes[WL_WLT_SEC_TILES], v->tiles_data, &t->tiles_dir));
-    WL_CHECK(alloc_upload(ctx, (size_t)big, v->blocks_data, &t->blocks));
+    WL_CHECK(alloc_blocks(t, v->blocks_data, (size_t)big, path));
     WL_CHECK(alloc_upload(ctx, v->sec_bytes[WL_WLT_SEC_PIXELS], v->pixels_data, &t->pixel_rows));
     WL_CHECK(alloc_upload(ctx, rows * 4 * sizeof(float), NULL, &t->row_out));
     WL_CHECK(alloc_upload(ctx, t->tiles * 2 * sizeof(cl_uint), NULL, &t->touched));

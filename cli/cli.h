@@ -52,20 +52,27 @@ double cli_median(double *v, size_t n);
 double cli_image_rel_l2(const float *a, const float *ref, size_t count);
 
 /* What every frame of a precomputed image needs: the transport, its environment (the scene's own,
- * or env_path's image with the scene's to_world and scale), the environment's world-frame cubemap
- * and the background seen through each pixel's missed samples (the T.wlt.miss file). */
+ * or env_path's image with the scene's to_world and scale, or the constant environment the file
+ * records), the environment's world-frame cubemap and the background seen through each pixel's
+ * missed samples (the T.wlt.miss file). */
 typedef struct cli_frame_inputs {
     wl_transport t;
     wl_transport_info info;
     wl_environment env;
     wl_cubemap cube;
-    float *background; /* width x height x 3 */
+    float *background; /* width x height x 3; NULL for a vertex-mode transport */
 } cli_frame_inputs;
 
 /* CLI_OK, or CLI_FAIL after printing why (cmd names the subcommand). Close it either way. */
 int cli_frame_inputs_open(wl_context ctx, const char *cmd, const char *wlt_path, const char *env_path,
                           cli_frame_inputs *f);
+/* The same, also taking a vertex-mode transport when allow_vertex (then background stays NULL). */
+int cli_frame_inputs_open_any(wl_context ctx, const char *cmd, const char *wlt_path, const char *env_path,
+                              int allow_vertex, cli_frame_inputs *f);
 void cli_frame_inputs_close(cli_frame_inputs *f); /* releases everything, zeroes f */
+/* Replaces the environment of open inputs (env_path NULL: the scene's), keeping the transport. */
+int cli_frame_inputs_env(wl_context ctx, const char *cmd, const char *wlt_path, const char *env_path,
+                         cli_frame_inputs *f);
 
 /* The options of the commands that read a scene: --cube N, --samples S, --threads T and
  * -D name=value (as Mitsuba's), with the same checks and messages everywhere. */
@@ -96,5 +103,6 @@ int cmd_bench(int argc, char **argv);
 int cmd_bench_sh(int argc, char **argv);
 int cmd_precompute(int argc, char **argv);
 int cmd_reference(int argc, char **argv);
+int cmd_report(int argc, char **argv);
 
 #endif

@@ -194,32 +194,58 @@ double cli_image_rel_l2(const float *a, const float *ref, size_t count)
 int cli_frame_inputs_open(wl_context ctx, const char *cmd, const char *wlt_path, const char *env_path,
                           cli_frame_inputs *f)
 {
+    return cli_frame_inputs_open_any(ctx, cmd, wlt_path, env_path, 0, f);
+}
+
+int cli_frame_inputs_open_any(wl_context ctx, const char *cmd, const char *wlt_path, const char *env_path,
+                              int allow_vertex, cli_frame_inputs *f)
+{
     memset(f, 0, sizeof *f);
     f->info.size = sizeof f->info;
     wl_result r;
     if ((r = wl_transport_load(ctx, wlt_path, &f->t)) != WL_OK || (r = wl_transport_get_info(f->t, &f->info)) != WL_OK)
         return cli_fail(ctx, r, "loading the transport");
-    if (f->info.mode != WL_TRANSPORT_IMAGE) {
+    if (f->info.mode != WL_TRANSPORT_IMAGE && !allow_vertex) {
         fprintf(stderr, "relight %s: %s is a vertex-mode transport; only image-mode ones are relit into images\n",
                 cmd, wlt_path);
         return CLI_FAIL;
     }
+    return cli_frame_inputs_env(ctx, cmd, wlt_path, env_path, f);
+}
+
+int cli_frame_inputs_env(wl_context ctx, const char *cmd, const char *wlt_path, const char *env_path,
+                         cli_frame_inputs *f)
+{
+    wl_result r;
+    free(f->background);
+    wl_cubemap_release(f->cube);
+    wl_environment_release(f->env);
+    f->background = NULL;
+    f->cube = NULL;
+    f->env = NULL;
+    /* env_path, else the scene's envmap, else the constant environment the file records. */
     const char *envp = env_path ? env_path : f->info.envmap;
-    if (!envp || !*envp) {
+    int constant = (!envp || !*envp) && f->info.has_constant;
+    if ((!envp || !*envp) && !constant) {
         fprintf(stderr, "relight %s: %s was precomputed without an envmap; give --env ENV\n", cmd, wlt_path);
         return CLI_FAIL;
     }
+    int vertex = f->info.mode == WL_TRANSPORT_VERTEX; /* rows are vertices: no background */
     size_t pix = (size_t)f->info.width * f->info.height;
-    if (!(f->background = malloc(pix * 3 * sizeof *f->background))) {
+    if (!vertex && !(f->background = malloc(pix * 3 * sizeof *f->background))) {
         fprintf(stderr, "relight %s: out of memory\n", cmd);
         return CLI_FAIL;
     }
     char miss[4096];
     snprintf(miss, sizeof miss, "%s.miss", wlt_path);
-    if ((r = wl_environment_load(ctx, envp, f->info.envmap_scale, f->info.envmap_to_world, &f->env)) != WL_OK)
-        return cli_fail(ctx, r, "loading the environment");
+    if (constant)
+        r = wl_environment_constant(ctx, f->info.constant_radiance, &f->env);
+    else
+        r = wl_environment_load(ctx, envp, f->info.envmap_scale, f->info.envmap_to_world, &f->env);
+    if (r != WL_OK) return cli_fail(ctx, r, "loading the environment");
     if ((r = wl_environment_cubemap(f->env, f->info.n, &f->cube)) != WL_OK ||
-        (r = wl_background_from_misses(f->env, miss, f->info.width, f->info.height, f->background)) != WL_OK)
+        (!vertex && (r = wl_background_from_misses(f->env, miss, f->info.width, f->info.height,
+                                                   f->background)) != WL_OK))
         return cli_fail(ctx, r, "preparing the lighting");
     return CLI_OK;
 }

@@ -10,7 +10,7 @@
 
 static const char *USAGE =
     "relight approx ENV --cube N --terms K|P% [--basis wavelet|sh|linear-wavelet]\n"
-    "       [--select magnitude|transport|area] [--normal X,Y,Z] [-o OUT.exr] [--clamp] [--device SEL]";
+    "       [--select magnitude|transport|area|linear] [--normal X,Y,Z] [-o OUT.exr] [--clamp] [--device SEL]";
 
 enum { BASIS_WAVELET, BASIS_SH, BASIS_LINEAR };
 
@@ -75,7 +75,7 @@ int cmd_approx(int argc, char **argv)
                          basis_name);
     wl_select_scheme scheme;
     if (wl_select_scheme_parse(select ? select : "magnitude", &scheme) != WL_OK)
-        return cli_usage("approx", USAGE, "--select must be magnitude, transport or area, not \"%s\"", select);
+        return cli_usage("approx", USAGE, "--select must be magnitude, transport, area or linear, not \"%s\"", select);
     size_t total = 6 * (size_t)n * (size_t)n, k = 0;
     if (cli_parse_terms(terms, total, &k)) return cli_usage("approx", USAGE, "bad --terms \"%s\"", terms);
     if (basis == BASIS_SH) {

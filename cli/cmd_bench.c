@@ -1,6 +1,7 @@
-/* relight bench: speed against error of sparse relighting. For each (selection scheme, number of
- * terms): the stages of a frame on the device (medians of repeated runs), the image error
- * against --terms all, the lighting error, and the transport entries touched; beside them the
+/* relight bench: speed against error of sparse relighting. For each (method, number of terms):
+ * the stages of a frame on the device (medians of repeated runs), the image error against
+ * --terms all (and a brute-force reference), the lighting error, and the transport entries
+ * touched (the sweep of cli/bench_sweep.c, which relight report runs too); beside them the
  * device's triad bandwidth and the dense pixel-basis product (OpenBLAS sgemv) for the same image.
  * A benchmark, never a timed test. */
 #include <cblas.h>
@@ -10,19 +11,11 @@
 #include <string.h>
 #include <time.h>
 
-#include "cli.h"
+#include "bench_sweep.h"
 
 static const char *USAGE =
-    "relight bench T.wlt [--env ENV] [--terms 10,20,50,...] [--select magnitude,transport,area]\n"
-    "       [--reps R] [--csv OUT.csv] [--device SEL]";
-
-/* Splits "a,b,c" in place; returns the count (at most cap). */
-static size_t split(char *s, char **out, size_t cap)
-{
-    size_t n = 0;
-    for (char *tok = strtok(s, ","); tok && n < cap; tok = strtok(NULL, ",")) out[n++] = tok;
-    return n;
-}
+    "relight bench T.wlt [--env ENV] [--terms 10,20,50,...] [--select magnitude,transport,area,linear,sh]\n"
+    "       [--sh-terms 9,25,...] [--reference REF.exr] [--reps R] [--csv OUT.csv] [--device SEL]";
 
 /* Median seconds of y = A x for a dense rows x cols float matrix (OpenBLAS, all cores). */
 static double time_sgemv(size_t rows, size_t cols, unsigned reps)
@@ -50,88 +43,71 @@ static double time_sgemv(size_t rows, size_t cols, unsigned reps)
 
 int cmd_bench(int argc, char **argv)
 {
-    const char *path = NULL, *env_path = NULL, *csv_path = NULL, *device = NULL;
-    char terms_arg[512] = "10,20,50,100,200,500,1000", select_arg[128] = "magnitude,transport,area";
+    const char *path = NULL, *env_path = NULL, *csv_path = NULL, *device = NULL, *select = NULL, *sh_terms = NULL;
+    const char *ref_path = NULL, *terms = "10,20,50,100,200,500,1000";
     unsigned long long reps = 20;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int has = i + 1 < argc;
         if (!strcmp(a, "--help")) {
-            printf("usage: %s\n", USAGE);
+            printf("usage: %s\n"
+                   "Without --select: magnitude, transport, area and linear (the coarsest terms), and sh\n"
+                   "when T.wlt.sh exists (relight precompute --sh K); sh uses --sh-terms (squares, default\n"
+                   "9,25,49,100,225,400 up to what T.wlt.sh stores). image_rel_l2 is against every wavelet\n"
+                   "term; --reference REF.exr (relight reference) adds image_rel_l2_ref against it.\n",
+                   USAGE);
             return CLI_OK;
         } else if (!strcmp(a, "--env") && has) env_path = argv[++i];
         else if (!strcmp(a, "--csv") && has) csv_path = argv[++i];
         else if (!strcmp(a, "--device") && has) device = argv[++i];
-        else if (!strcmp(a, "--terms") && has) snprintf(terms_arg, sizeof terms_arg, "%s", argv[++i]);
-        else if (!strcmp(a, "--select") && has) snprintf(select_arg, sizeof select_arg, "%s", argv[++i]);
+        else if (!strcmp(a, "--terms") && has) terms = argv[++i];
+        else if (!strcmp(a, "--select") && has) select = argv[++i];
+        else if (!strcmp(a, "--sh-terms") && has) sh_terms = argv[++i];
+        else if (!strcmp(a, "--reference") && has) ref_path = argv[++i];
         else if (!strcmp(a, "--reps") && has) {
             if (cli_parse_uint(argv[++i], 10000, &reps) || reps == 0) return cli_usage("bench", USAGE, "bad --reps");
         } else if (a[0] == '-' || path) return cli_usage("bench", USAGE, "unexpected argument \"%s\"", a);
         else path = a;
     }
     if (!path) return cli_usage("bench", USAGE, "no transport file given");
-    char terms_shown[512], select_shown[128]; /* split() cuts the lists in place */
-    snprintf(terms_shown, sizeof terms_shown, "%s", terms_arg);
-    snprintf(select_shown, sizeof select_shown, "%s", select_arg);
-    char *term_list[64], *select_list[8];
-    size_t nterms = split(terms_arg, term_list, 64), nselect = split(select_arg, select_list, 8);
-    wl_select_scheme schemes[8];
-    for (size_t s = 0; s < nselect; s++)
-        if (wl_select_scheme_parse(select_list[s], &schemes[s]) != WL_OK)
-            return cli_usage("bench", USAGE, "unknown scheme \"%s\"", select_list[s]);
 
     wl_context ctx;
     if (cli_context(device, &ctx)) return CLI_FAIL;
     int rc = CLI_FAIL;
     cli_frame_inputs fi;
-    wl_cubemap approx = NULL;
-    wl_lighting light = NULL;
-    float *ref = NULL, *img = NULL;
-    double *times = calloc(4 * reps, sizeof *times);
+    sweep_state sw;
+    memset(&sw, 0, sizeof sw);
+    wl_sh_transport sh = NULL;
+    float *ref = NULL;
     FILE *csv = NULL;
-    wl_result r;
+    char tmp[4200] = "", sh_path[4200];
+    snprintf(sh_path, sizeof sh_path, "%s.sh", path);
     if (cli_frame_inputs_open(ctx, "bench", path, env_path, &fi) != CLI_OK) goto done;
-    /* Short names for what every stage below reads. */
-    wl_transport t = fi.t;
     const wl_transport_info info = fi.info;
-    wl_cubemap cube = fi.cube;
-    const float *bg = fi.background;
-    const char *envp = env_path ? env_path : info.envmap;
-    size_t pix = (size_t)info.width * info.height, total = 6 * (size_t)info.n * info.n;
-    ref = malloc(pix * 3 * sizeof *ref);
-    img = malloc(pix * 3 * sizeof *img);
-    if (!times || !ref || !img) {
-        fprintf(stderr, "relight bench: out of memory\n");
+    size_t total = 6 * (size_t)info.n * info.n;
+    if ((rc = sweep_sh_open(ctx, "bench", sh_path, select, &sh)) != CLI_OK) goto done;
+    rc = CLI_FAIL;
+    sweep_plan plan;
+    int prc = sweep_plan_parse("bench", select, terms, sh_terms, total, sweep_sh_terms(sh), sh_path,
+                               (unsigned)reps, &plan);
+    if (prc != CLI_OK) {
+        rc = prc;
         goto done;
     }
-    if ((r = wl_lighting_create(ctx, info.n, &light)) != WL_OK) {
-        cli_fail(ctx, r, "preparing the lighting");
-        goto done;
-    }
-    /* The target of image_rel_l2: every lighting coefficient. */
-    if ((r = wl_lighting_set_env(light, cube)) != WL_OK ||
-        (r = wl_lighting_select(light, total, WL_SELECT_MAGNITUDE, NULL)) != WL_OK ||
-        (r = wl_relight(t, light, bg, ref, NULL)) != WL_OK) {
-        cli_fail(ctx, r, "relighting with every term");
-        goto done;
-    }
+    if (ref_path && sweep_read_reference(ctx, "bench", ref_path, &info, &ref) != CLI_OK) goto done;
+    if (sweep_open(ctx, &fi, sh, (unsigned)reps, &sw) != CLI_OK || sweep_set_env(&sw) != CLI_OK) goto done;
 
-    wl_device_desc dev;
-    wl_context_device(ctx, &dev);
+    const char *envp = env_path ? env_path : info.envmap;
+    char sh_list[512] = "";
+    for (size_t i = 0, at = 0; i < plan.sh_term_count && at + 8 < sizeof sh_list; i++)
+        at += (size_t)snprintf(sh_list + at, sizeof sh_list - at, "%s%zu", i ? "," : "", plan.sh_terms[i]);
+    printf("relight bench\ncommand: relight bench %s --env %s --terms %s%s%s%s%s --reps %llu%s%s%s%s%s%s\n", path,
+           envp, terms, select ? " --select " : "", select ? select : "", plan.has_sh ? " --sh-terms " : "",
+           sh_list, reps, ref_path ? " --reference " : "",
+           ref_path ? ref_path : "", csv_path ? " --csv " : "", csv_path ? csv_path : "", device ? " --device " : "",
+           device ? device : "");
     double gbps = 0;
-    if ((r = wl_measure_bandwidth(ctx, (size_t)128 << 20, 10, &gbps)) != WL_OK) {
-        cli_fail(ctx, r, "measuring bandwidth");
-        goto done;
-    }
-    printf("relight bench\ncommand: relight bench %s --env %s --terms %s --select %s --reps %llu%s%s%s%s\n",
-           path, envp, terms_shown, select_shown, reps, csv_path ? " --csv " : "", csv_path ? csv_path : "",
-           device ? " --device " : "", device ? device : "");
-    printf("device: [%u] %s / %s (%s, %u compute units)\n", dev.index, dev.platform, dev.name, dev.version,
-           dev.compute_units);
-    printf("transport: %ux%u pixels, %zu rows, cube 6x%ux%u (%zu terms), %llu stored coefficients (%.2f%% of dense), %.1f MiB\n",
-           info.width, info.height, info.rows, info.n, info.n, total, (unsigned long long)info.nnz,
-           100.0 * (double)info.nnz / ((double)info.rows * (double)total), (double)info.bytes / (1 << 20));
-    printf("bandwidth: triad over 3 x 128 MiB, median of 10: %.2f GB/s\n", gbps);
+    if (sweep_print_setup(ctx, &fi, stdout, &gbps) != CLI_OK) goto done;
 
     /* Dense pixel-basis product: sgemv over unthresholded rows (rows x 6 n^2 floats), measured on
      * as many rows as fit in 512 MiB and extrapolated linearly to all rows. */
@@ -144,81 +120,18 @@ int cmd_bench(int argc, char **argv)
            fit, total, 1e3 * dense_s, info.rows, dense_all_ms, (double)info.rows * (double)total);
 
     if (csv_path) {
-        char tmp[4200];
         snprintf(tmp, sizeof tmp, "%s.tmp", csv_path);
         if (!(csv = fopen(tmp, "w"))) {
             fprintf(stderr, "relight bench: cannot write %s\n", tmp);
             goto done;
         }
-        fprintf(csv, "select,terms,frame_ms,transform_ms,select_ms,relight_ms,image_rel_l2,lighting_rel_l2,"
-                     "nnz_touched,relight_gbps,dense_ratio\n");
+        fputs(SWEEP_CSV_HEADER, csv);
     }
-    printf("%-10s %6s %9s %9s %9s %9s %12s %12s %12s %8s %9s\n", "select", "terms", "frame_ms", "transf_ms",
-           "select_ms", "relight_ms", "image_l2", "lighting_l2", "nnz_touched", "GB/s", "dense/x");
-    const float *importance = wl_transport_importance(t);
-    for (size_t s = 0; s < nselect; s++) {
-        const float *w = schemes[s] == WL_SELECT_TRANSPORT ? importance : NULL;
-        for (size_t ti = 0; ti < nterms; ti++) {
-            size_t k;
-            if (!strcmp(term_list[ti], "all")) k = total;
-            else if (cli_parse_terms(term_list[ti], total, &k)) {
-                fprintf(stderr, "relight bench: bad --terms entry \"%s\"\n", term_list[ti]);
-                goto done;
-            }
-            wl_relight_stats st = {0};
-    st.size = sizeof st;
-            double *tf = times, *tt = times + reps, *ts = times + 2 * reps, *tr = times + 3 * reps;
-            /* Weights go up once; later frames reuse them (NULL). */
-            r = wl_lighting_set_env(light, cube);
-            if (r == WL_OK) r = wl_lighting_select(light, k, schemes[s], w);
-            if (r == WL_OK) r = wl_relight(t, light, bg, img, NULL);
-            for (unsigned long long i = 0; r == WL_OK && i < reps; i++) {
-                /* A whole frame, queued as an application would: one wait at the end. */
-                double t0 = cli_now();
-                r = wl_lighting_set_env(light, cube);
-                if (r == WL_OK) r = wl_lighting_select(light, k, schemes[s], NULL);
-                if (r == WL_OK) r = wl_relight(t, light, bg, img, NULL);
-                tf[i] = cli_now() - t0;
-                /* The same stages, each waited for. */
-                if (r == WL_OK) { t0 = cli_now(); r = wl_lighting_set_env(light, cube); }
-                if (r == WL_OK) r = wl_finish(ctx);
-                tt[i] = cli_now() - t0;
-                if (r == WL_OK) { t0 = cli_now(); r = wl_lighting_select(light, k, schemes[s], NULL); }
-                if (r == WL_OK) r = wl_finish(ctx);
-                ts[i] = cli_now() - t0;
-                if (r == WL_OK) r = wl_relight(t, light, bg, img, &st);
-                tr[i] = 1e-3 * (st.product_ms + st.resolve_ms);
-            }
-            wl_sparse_light sparse = {0};
-            double light_err = 0;
-            if (r == WL_OK) r = wl_lighting_get(light, &sparse);
-            if (r == WL_OK) r = wl_light_reconstruct(ctx, &sparse, info.n, &approx);
-            if (r == WL_OK) r = wl_cubemap_rel_l2(cube, approx, &light_err);
-            wl_sparse_light_free(&sparse);
-            wl_cubemap_release(approx);
-            approx = NULL;
-            if (r != WL_OK) {
-                cli_fail(ctx, r, "benchmarking a frame");
-                goto done;
-            }
-            double frame = 1e3 * cli_median(tf, reps), transform = 1e3 * cli_median(tt, reps);
-            double sel = 1e3 * cli_median(ts, reps), rel = 1e3 * cli_median(tr, reps);
-            double prod_gbps = st.product_ms > 0 ? (double)st.bytes_streamed / (st.product_ms * 1e-3) * 1e-9 : 0;
-            double ratio = st.nnz_touched ? (double)info.rows * (double)total / (double)st.nnz_touched : INFINITY;
-            double err = cli_image_rel_l2(img, ref, pix * 3);
-            printf("%-10s %6zu %9.3f %9.3f %9.3f %9.3f %12.4g %12.4g %12llu %8.2f %9.0f\n", select_list[s], st.terms,
-                   frame, transform, sel, rel, err, light_err, (unsigned long long)st.nnz_touched, prod_gbps, ratio);
-            if (csv)
-                fprintf(csv, "%s,%zu,%.4f,%.4f,%.4f,%.4f,%.6g,%.6g,%llu,%.3f,%.1f\n", select_list[s], st.terms, frame,
-                        transform, sel, rel, err, light_err, (unsigned long long)st.nnz_touched, prod_gbps, ratio);
-        }
-    }
+    if (sweep_run(&sw, &plan, sweep_base_name(envp), ref, stdout, csv) != CLI_OK) goto done;
     printf("relight_gbps: bytes the product streamed (dense slabs, sparse entries, matched column descriptors,\n"
            "row factors and sums; docs/TRANSPORT.md) over the product kernel's time, against the triad's %.2f GB/s;\n"
            "dense/x: the dense product's multiply-adds over the entries touched.\n", gbps);
     if (csv) {
-        char tmp[4200];
-        snprintf(tmp, sizeof tmp, "%s.tmp", csv_path);
         int bad = fclose(csv) != 0;
         csv = NULL;
         if (bad || rename(tmp, csv_path) != 0) {
@@ -231,15 +144,12 @@ int cmd_bench(int argc, char **argv)
     rc = CLI_OK;
 done:
     if (csv) {
-        char tmp[4200];
         fclose(csv);
-        snprintf(tmp, sizeof tmp, "%s.tmp", csv_path);
         remove(tmp);
     }
-    free(times);
-    free(ref);
-    free(img);
-    wl_lighting_release(light);
+    wl_image_free(ref);
+    sweep_close(&sw);
+    sweep_sh_close(sh);
     cli_frame_inputs_close(&fi);
     wl_context_release(ctx);
     return rc;

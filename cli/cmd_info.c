@@ -38,7 +38,8 @@ int cmd_info(int argc, char **argv)
     if (in.mode == WL_TRANSPORT_IMAGE)
         printf("mode: image %u x %u\n", in.width, in.height);
     else
-        printf("mode: vertex, %u vertices\n", in.width);
+        printf("mode: vertex, %u vertices, film %u x %u%s\n", in.width, in.film_width, in.film_height,
+               in.film_width ? "" : " (not recorded: render --size WxH)");
     printf("cube: 6 x %u x %u = %zu wavelet terms\n", in.n, in.n, N);
     printf("rows: %zu (%zu of %zu %s have rows), tiles: %zu of %u rows\n", in.rows,
            in.pixels_with_rows, in.pixels, in.mode == WL_TRANSPORT_IMAGE ? "pixels" : "vertices",
@@ -48,8 +49,12 @@ int cmd_info(int argc, char **argv)
     double dense = (double)in.rows * (double)N;
     printf("nnz: %llu, %.1f per row, %.3f%% of the dense matrix\n", (unsigned long long)in.nnz,
            in.rows ? (double)in.nnz / (double)in.rows : 0.0, dense > 0 ? 100.0 * (double)in.nnz / dense : 0.0);
-    printf("camera: fov_x %g, near %g, far %g\n", in.fov_x_degrees, in.near_clip, in.far_clip);
-    printf("envmap: %s (scale %g)\n", in.envmap[0] ? in.envmap : "(none)", in.envmap_scale);
+    printf("camera: fov_x %g degrees, near %g, far %g\n", in.fov_x_degrees, in.near_clip, in.far_clip);
+    if (in.has_constant)
+        printf("environment: constant radiance %g, %g, %g\n", in.constant_radiance[0],
+               in.constant_radiance[1], in.constant_radiance[2]);
+    else
+        printf("envmap: %s (scale %g)\n", in.envmap[0] ? in.envmap : "(none)", in.envmap_scale);
     printf("sections:\n");
     uint64_t bytes = 0;
     const char *name;

@@ -15,7 +15,7 @@
 static const char *USAGE =
     "relight precompute SCENE.xml -o T.wlt [--cube N] [--samples S] [--threshold E]\n"
     "       [--mode image|vertex] [--resume] [-D name=value ...] [--threads T] [--bench-rays]\n"
-    "       [--device SEL]";
+    "       [--sh K] [--device SEL]";
 
 int cmd_precompute(int argc, char **argv)
 {
@@ -36,6 +36,8 @@ int cmd_precompute(int argc, char **argv)
                    "scene's camera, S x S samples per pixel, diffuse and roughconductor) or vertex\n"
                    "mode (one row per mesh vertex, diffuse). Writes T.wlt and T.wlt.miss (image)\n"
                    "or T.wlt.ply (vertex). Defaults: --cube 32 --samples 1 --threshold 0.0015 (docs/TRANSPORT.md).\n"
+                   "--sh K also projects every row onto K = L^2 spherical harmonics (K <= 1024) into\n"
+                   "T.wlt.sh, the SH baseline (wl_relight_sh).\n"
                    "Ctrl-C stops after the current chunk; --resume continues.\n",
                    USAGE);
             rc = CLI_OK;
@@ -60,6 +62,17 @@ int cmd_precompute(int argc, char **argv)
             out = argv[++a];
         } else if (!strcmp(arg, "--device") && has_value) {
             device = argv[++a];
+        } else if (!strcmp(arg, "--sh") && has_value) {
+            unsigned long long K = 0, L = 0;
+            if (!cli_parse_uint(argv[++a], 1024, &K))
+                while (L * L < K) L++;
+            if (K == 0 || L * L != K) {
+                rc = cli_usage("precompute", USAGE,
+                               "--sh wants K = L^2, a perfect square from 1 to 1024 (got \"%s\")",
+                               argv[a]);
+                goto done;
+            }
+            po.sh_terms = (unsigned)K;
         } else if (!strcmp(arg, "--resume")) {
             po.resume = 1;
         } else if (!strcmp(arg, "--bench-rays")) {
@@ -119,18 +132,20 @@ int cmd_precompute(int argc, char **argv)
         rc = cli_fail(ctx, r, "precompute");
     } else {
         double rays_rate = st.trace_s > 0 ? st.occlusion_rays / st.trace_s : 0;
-        printf("%s: %llu rows (%llu resumed), cube 6x%ux%u, %u samples/pixel -> %s\n", scene_path,
+        printf("%s: %llu rows (%llu resumed), cube 6x%ux%u, %u samples/pixel -> %s", scene_path,
                (unsigned long long)st.rows, (unsigned long long)st.rows_resumed,
                po.cube ? po.cube : 32, po.cube ? po.cube : 32,
                (po.samples ? po.samples : 1) * (po.samples ? po.samples : 1), out);
+        if (po.sh_terms) printf(" + %s.sh (%u SH terms per row)", out, po.sh_terms);
+        printf("\n");
         printf("rays: %llu camera, %llu occlusion; %.3g occlusion rays/s over the row computation, "
                "%.3g over the whole run\n",
                (unsigned long long)st.camera_rays, (unsigned long long)st.occlusion_rays,
                rays_rate, st.total_s > 0 ? st.occlusion_rays / st.total_s : 0);
         struct rusage ru;
         getrusage(RUSAGE_SELF, &ru);
-        printf("time: prepass %.2f s, rows %.2f s, encode %.2f s, total %.2f s wall; %.2f s CPU\n",
-               st.prepass_s, st.trace_s, st.encode_s, st.total_s,
+        printf("time: prepass %.2f s, rows %.2f s, encode%s %.2f s, total %.2f s wall; %.2f s CPU\n",
+               st.prepass_s, st.trace_s, po.sh_terms ? " + SH projection" : "", st.encode_s, st.total_s,
                ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 + ru.ru_stime.tv_sec +
                    ru.ru_stime.tv_usec * 1e-6);
     }

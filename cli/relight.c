@@ -22,6 +22,7 @@ static const command commands[] = {
     {"bench-sh", cmd_bench_sh, "benchmark: SH projection of a cubemap against bandwidth"},
     {"precompute", cmd_precompute, "ray-trace a scene's transport into a .wlt file (Embree)"},
     {"reference", cmd_reference, "brute-force reference image of the precompute's integral"},
+    {"report", cmd_report, "speed against error of every method under several environments: CSV, plots, report.md"},
 };
 
 static void usage(FILE *f)

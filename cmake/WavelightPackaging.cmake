@@ -7,6 +7,8 @@ install(TARGETS wavelight EXPORT wavelightTargets
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
   PUBLIC_HEADER DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS relight RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The plotting script of relight report, which looks for it in ../share/wavelight beside itself.
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/report.py DESTINATION ${CMAKE_INSTALL_DATADIR}/wavelight)
 set(WL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/wavelight)
 install(EXPORT wavelightTargets NAMESPACE wavelight:: DESTINATION ${WL_CMAKE_DIR})
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/wavelightConfig.cmake.in

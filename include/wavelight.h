@@ -155,6 +155,11 @@ WL_API wl_result wl_cubemap_to_latlong(wl_cubemap cube, unsigned width, float *r
 WL_API wl_result wl_image_write(wl_context ctx, const char *path, const float *rgb,
                                 unsigned width, unsigned height, float exposure);
 WL_API wl_result wl_cubemap_save_latlong(wl_cubemap cube, const char *path, unsigned width);
+/* Reads any image as linear RGB (formats and channels as wl_cubemap_load_latlong, no 2:1 rule,
+ * no NaN or negative checks): *rgb_out, width x height x 3 floats, is freed with wl_image_free. */
+WL_API wl_result wl_image_read(wl_context ctx, const char *path, float **rgb_out, unsigned *width,
+                               unsigned *height);
+WL_API void wl_image_free(float *rgb); /* NULL ok */
 
 /* ---- Device buffers --------------------------------------------------------------------- */
 /* Memory on the context's device, for work that stays there between calls (batched transforms,
@@ -192,7 +197,9 @@ WL_API double wl_haar_support_area(unsigned n, uint32_t index);
 typedef enum wl_select_scheme {
     WL_SELECT_MAGNITUDE = 0, /* |c| */
     WL_SELECT_TRANSPORT = 1, /* |c| * w_i, w supplied by the caller (transport importance) */
-    WL_SELECT_AREA = 2       /* |c| * support area (wl_haar_support_area) */
+    WL_SELECT_AREA = 2,      /* |c| * support area (wl_haar_support_area) */
+    WL_SELECT_LINEAR = 3     /* the k coarsest coefficients (wl_haar_linear_index ranks 0..k-1), a
+                                fixed set independent of the lighting: the paper's "linear wavelets" */
 } wl_select_scheme;
 
 WL_API const char *wl_select_scheme_name(wl_select_scheme s);
@@ -212,7 +219,8 @@ WL_API void wl_sparse_light_free(wl_sparse_light *s); /* frees the arrays, zeroe
  * the RGB coefficient), ties to the lower index. weights: 6 n^2 values for WL_SELECT_TRANSPORT,
  * NULL otherwise. Ranking uses the square of the priority, ((r r + g g) + b b)(w w), evaluated
  * in float with correctly rounded operations only (no sqrt, no contraction), so the result is
- * bit-identical on every device and work-group size. */
+ * bit-identical on every device and work-group size. WL_SELECT_LINEAR keeps the min(k, 6 n^2)
+ * coarsest coefficients whatever their values, as wl_light_select_linear. */
 WL_API wl_result wl_light_select(wl_context ctx, wl_cubemap env, size_t k,
                                  wl_select_scheme scheme, const float *weights,
                                  wl_sparse_light *out);
@@ -409,11 +417,17 @@ typedef struct wl_transport_info {
     int32_t quantization;        /* WL_QUANT_HALF */
     unsigned index_bytes;        /* 2 when 6 n^2 <= 65536, else 4 */
     double camera_to_world[16];  /* the precompute's camera (row-major), as it stored it */
-    double fov_x_degrees, near_clip, far_clip;
+    double fov_x_degrees, near_clip, far_clip; /* fov_x in degrees (the file stores radians) */
     const char *envmap;          /* the scene's envmap file or ""; lives as long as t */
     double envmap_scale;
     double envmap_to_world[16];
     uint64_t job_hash;           /* the precompute's checksum of its inputs */
+    unsigned film_width, film_height; /* vertex mode: the scene's film (0 x 0 in files of earlier
+                                         builds); image mode: 0 (the film is width x height) */
+    int32_t has_constant;        /* 1: the scene's environment is constant_radiance (a constant
+                                    emitter; none gives 0); 0: the envmap above (or not recorded) */
+    double constant_radiance[3];
+    double principal_offset[2];  /* the camera's principal point offset, fractions of the film */
 } wl_transport_info;
 
 /* Maps and validates the whole file (sizes, offsets, checksums, every index), then uploads it to
@@ -448,6 +462,25 @@ WL_API wl_result wl_relight(wl_transport t, wl_lighting l, const float *backgrou
 /* The same on device buffers (background may be NULL), queued unless stats is given. */
 WL_API wl_result wl_relight_buffer(wl_transport t, wl_lighting l, wl_buffer background,
                                    wl_buffer out, wl_relight_stats *stats);
+
+/* The spherical-harmonic baseline of the same transport: its rows projected onto K = L^2 real SH
+ * (wl_sh_eval's basis) by the precompute, t_ri = sum_t T_r(t) Y_i(d_t) at the texel centres (T
+ * holds the solid angle), in out_path + ".sh" (wl_precompute_options.sh_terms; docs/TRANSPORT.md).
+ * The loader validates the file (size, magic, version, checksums, finite values) and, when the
+ * .wlt it was written beside (path without ".sh") is there, that it belongs to it. */
+typedef struct wl_sh_transport_t *wl_sh_transport;
+
+WL_API wl_result wl_sh_transport_load(wl_context ctx, const char *path, wl_sh_transport *out);
+WL_API void wl_sh_transport_release(wl_sh_transport s); /* NULL ok */
+WL_API size_t wl_sh_transport_terms(wl_sh_transport s);  /* K stored */
+/* One frame with SH lighting coeffs_rgb (K x 3 interleaved, from wl_sh_basis_project at the same
+ * cube size and the same K or more), using the first K (1 <= K <= stored terms): per row
+ * albedo * sum_{i<K} t_ri c_i, then rows to pixels as wl_relight (coverage, background). s must
+ * come from t's precompute (same job hash and rows). stats as wl_relight: product_ms is the dense
+ * K-term product, nnz_touched = rows * K, bytes_streamed its coefficients and row traffic. */
+WL_API wl_result wl_relight_sh(wl_transport t, wl_sh_transport s, const float *coeffs_rgb,
+                               size_t K, const float *background_rgb, float *out_rgb,
+                               wl_relight_stats *stats);
 
 /* ---- Precompute and reference ----------------------------------------------------------- */
 /* The transport precompute (Embree ray tracing, rows into a .wlt file) and the brute-force
@@ -494,10 +527,12 @@ typedef struct wl_precompute_options {
     void *progress_user;
     wl_rows_fn rows;        /* may be NULL */
     void *rows_user;
+    unsigned sh_terms;      /* K = L^2 <= 1024: also project every row onto K real SH into
+                               out_path + ".sh" (wl_sh_transport_load); 0: no ".sh" */
 } wl_precompute_options;
 
 #define WL_PRECOMPUTE_OPTIONS_DEFAULT \
-    {sizeof(wl_precompute_options), WL_TRANSPORT_IMAGE, 0, 0, -1.0, 0, 0, 0, NULL, NULL, NULL, NULL}
+    {sizeof(wl_precompute_options), WL_TRANSPORT_IMAGE, 0, 0, -1.0, 0, 0, 0, NULL, NULL, NULL, NULL, 0}
 
 typedef struct wl_precompute_stats {
     size_t size;               /* sizeof(wl_precompute_stats), set by the caller */
@@ -511,10 +546,10 @@ typedef struct wl_precompute_stats {
 } wl_precompute_stats;
 
 /* Precomputes the transport of scene into out_path (a .wlt, written atomically by the file
- * layer; image mode also writes out_path + ".miss", vertex mode out_path + ".ply", the mesh).
- * out_path may be NULL: nothing is written and only the rows callback sees the rows. stats may be
- * NULL. Fails naming the material for a non-factorable BSDF (image mode) or a non-diffuse one
- * (vertex mode). */
+ * layer; image mode also writes out_path + ".miss", vertex mode out_path + ".ply", the mesh;
+ * with sh_terms, out_path + ".sh", resumed alongside the .wlt's journal). out_path may be
+ * NULL: nothing is written and only the rows callback sees the rows. stats may be NULL. Fails
+ * naming the material for a non-factorable BSDF (image mode) or a non-diffuse one (vertex mode). */
 WL_API wl_result wl_precompute(wl_scene scene, const char *out_path,
                                const wl_precompute_options *opts, wl_precompute_stats *stats);
 
@@ -581,6 +616,44 @@ WL_API wl_result wl_reference_render(wl_scene scene, const wl_reference_options 
 WL_API wl_result wl_ply_write(wl_context ctx, const char *path, size_t vertex_count,
                               const float *positions, const float *normals, const float *rgb,
                               float exposure, size_t triangle_count, const uint32_t *indices);
+
+enum {
+    WL_PLY_SRGB8 = 0, /* uchar red green blue: rgb x 2^exposure, clipped to [0, 1], sRGB-encoded
+                         and rounded (the tone mapping of PNG output) */
+    WL_PLY_FLOAT = 1  /* float red green blue: linear rgb x 2^exposure, unclipped */
+};
+/* wl_ply_write with the colour properties chosen by format (WL_PLY_*); NULL rgb: white (1). */
+WL_API wl_result wl_ply_write_colors(wl_context ctx, const char *path, size_t vertex_count,
+                                     const float *positions, const float *normals,
+                                     const float *rgb, int32_t format, float exposure,
+                                     size_t triangle_count, const uint32_t *indices);
+
+/* ---- Vertex mode: the relit mesh as the precompute's camera sees it ----------------------- */
+/* wl_relight of a vertex-mode transport gives one RGB radiance per vertex (width x 1, albedo x
+ * irradiance / pi). A vertex view turns such colours into images of the mesh (docs/PRECOMPUTE.md,
+ * "Vertex mode"): it reads the mesh (mesh_ply: the T.wlt.ply the precompute wrote, through Assimp
+ * in the file's vertex order, which is the row order; its vertex count must be t's width),
+ * ray-casts it with Embree from the camera stored in t (to_world, fov_x, near/far clip, principal
+ * point offset) through S x S samples per pixel (wl_pixel_sample, a box filter as image mode's),
+ * and keeps per pixel the barycentric weights of the vertices the samples hit and the samples
+ * that missed. width x height: the film; 0 x 0 takes the one t recorded (film_width x
+ * film_height; fails when t has none). The aspect ratio follows the film, fov_x stays. */
+typedef struct wl_vertex_view_t *wl_vertex_view;
+
+WL_API wl_result wl_vertex_view_create(wl_transport t, const char *mesh_ply, unsigned width,
+                                       unsigned height, unsigned samples, wl_vertex_view *out);
+WL_API void wl_vertex_view_release(wl_vertex_view v); /* NULL ok */
+WL_API void wl_vertex_view_size(wl_vertex_view v, unsigned *width, unsigned *height);
+/* One image: per pixel (1 / S^2) x [sum over hitting samples of the barycentric blend of
+ * vertex_rgb (t's width x 3 floats) at the hit + sum over missing samples of env along the camera
+ * ray] (env NULL: black), so partly covered pixels blend with the environment as image mode's
+ * do. out_rgb: width x height x 3 floats, rows top to bottom. Host only, in double. */
+WL_API wl_result wl_vertex_view_render(wl_vertex_view v, const float *vertex_rgb,
+                                       wl_environment env, float *out_rgb);
+/* Writes the mesh of mesh_ply (read as above, checked against t) with vertex_rgb as its vertex
+ * colours into out_path, as wl_ply_write_colors does (format WL_PLY_*). */
+WL_API wl_result wl_vertex_mesh_write(wl_transport t, const char *mesh_ply, const float *vertex_rgb,
+                                      int32_t format, float exposure, const char *out_path);
 
 #ifdef __cplusplus
 }

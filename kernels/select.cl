@@ -1,7 +1,8 @@
 /* Non-linear approximation of lighting: the priority key of every planar RGB Haar coefficient, an
  * exact radix select of the k largest keys (ties to the lower index), their compaction in index
- * order, and the scatter back to a dense planar vector. Only integer counts cross work-items, so
- * the result is the same on every device and work-group size. */
+ * order, the gather of a fixed index set (linear wavelets), and the scatter back to a dense planar
+ * vector. Only integer counts cross work-items, so the result is the same on every device and
+ * work-group size. */
 
 /* The key is defined as IEEE single arithmetic in a fixed order; a fused multiply-add would round
  * differently on devices that have one. */
@@ -275,4 +276,20 @@ __kernel void wl_select_scatter(__global const uint *index, __global const float
     planar[i] = rgb[3u * (size_t)j];
     planar[total + i] = rgb[3u * (size_t)j + 1u];
     planar[2u * (size_t)total + i] = rgb[3u * (size_t)j + 2u];
+}
+
+/* A fixed index set (linear wavelets: the k coarsest coefficients, ascending, chosen on the host
+ * once per (n, k)) to the selection format: out_index[j] = index[j], out_rgb[3 j + c] =
+ * planar[c][index[j]]. Copies only, so it is exact on every device. */
+__kernel void wl_select_gather(__global const float *coef, const uint total,
+                               __global const uint *index, const uint count,
+                               __global uint *out_index, __global float *out_rgb)
+{
+    uint j = get_global_id(0);
+    if (j >= count) return;
+    uint i = index[j];
+    out_index[j] = i;
+    out_rgb[3u * (size_t)j] = coef[i];
+    out_rgb[3u * (size_t)j + 1u] = coef[total + i];
+    out_rgb[3u * (size_t)j + 2u] = coef[2u * (size_t)total + i];
 }

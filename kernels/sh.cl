@@ -8,6 +8,8 @@
 
 #define WL_SH_BLOCK 8    /* coefficients per projection group: one float8 lane each (lib/sh.c) */
 #define WL_SH_CHUNKS 128 /* leaves of the reduction tree over texels, a power of two */
+#define WL_SH_RUN 16     /* texels a leaf sums in order before its pairwise cascade (lib/sh.h) */
+#define WL_SH_LEVELS 12  /* cascade levels: 2^12 runs of 16 per leaf, 8.4 M texels in all */
 
 /* Calls EMIT(index, value) for every Y_lm, l < L, at the unit direction whose SH-frame coordinates
  * are (x, y, z) (world (z, x, y)): sin^m(theta) cos/sin(m phi) by the angle-addition recurrence on
@@ -70,14 +72,36 @@ __kernel void wl_sh_project(__global const float *table, __global const float *t
     uint chunk = (T + WL_SH_CHUNKS - 1) / WL_SH_CHUNKS;
     __global const float *rows = table + (size_t)blk * T * WL_SH_BLOCK;
     for (uint c = lid; c < WL_SH_CHUNKS; c += ls) {
-        float8 r = (float8)(0.0f), g = (float8)(0.0f), b = (float8)(0.0f);
-        uint t0 = min(T, c * chunk), t1 = min(T, t0 + chunk);
-        for (uint t = t0; t < t1; t++) {
-            float8 y = vload8(t, rows);
-            r += y * texels[3 * t];
-            g += y * texels[3 * t + 1];
-            b += y * texels[3 * t + 2];
+        /* A leaf sums runs of WL_SH_RUN texels in order, and the runs pairwise (a binary counter:
+         * run j merges with the partial sums of the set low bits of j), so the error bound grows
+         * with log2 of the leaf's length, not with the length (docs/STABILITY.md). */
+        float8 sr[WL_SH_LEVELS], sg[WL_SH_LEVELS], sb[WL_SH_LEVELS];
+        uint t0 = min(T, c * chunk), t1 = min(T, t0 + chunk), runs = 0;
+        for (uint u = t0; u < t1; u += WL_SH_RUN, runs++) {
+            float8 r = (float8)(0.0f), g = (float8)(0.0f), b = (float8)(0.0f);
+            for (uint t = u; t < min(t1, u + WL_SH_RUN); t++) {
+                float8 y = vload8(t, rows);
+                r += y * texels[3 * t];
+                g += y * texels[3 * t + 1];
+                b += y * texels[3 * t + 2];
+            }
+            uint k = 0;
+            for (; (runs >> k) & 1u; k++) {
+                r = sr[k] + r;
+                g = sg[k] + g;
+                b = sb[k] + b;
+            }
+            sr[k] = r;
+            sg[k] = g;
+            sb[k] = b;
         }
+        float8 r = (float8)(0.0f), g = (float8)(0.0f), b = (float8)(0.0f);
+        for (uint k = 0; runs >> k; k++)
+            if ((runs >> k) & 1u) {
+                r = sr[k] + r;
+                g = sg[k] + g;
+                b = sb[k] + b;
+            }
         part[3 * c] = r;
         part[3 * c + 1] = g;
         part[3 * c + 2] = b;
@@ -126,4 +150,115 @@ __kernel void wl_sh_reconstruct(__global const float *dirs, const uint T, const 
     out[3 * t] = r;
     out[3 * t + 1] = g;
     out[3 * t + 2] = b;
+}
+
+/* ---- The SH baseline of a transport (lib/sh_transport.c) -------------------------------------- */
+
+#define WL_SHT_ROWS 8 /* rows per work-item of the projection (WL_SHT_ROWS in lib/sh_transport.h) */
+
+/* The rows' values at texel t, and one step of their sums (named accumulators, not an array:
+ * PoCL keeps those in registers, an array of vectors it spills). */
+#define WL_SHT_LOAD(t)                                                                          \
+    float v0 = p0[t], v1 = p0[N + (t)], v2 = p0[2 * N + (t)], v3 = p0[3 * N + (t)],            \
+          v4 = p0[4 * N + (t)], v5 = p0[5 * N + (t)], v6 = p0[6 * N + (t)], v7 = p0[7 * N + (t)]
+#define WL_SHT_STEP(t)                                                                          \
+    do {                                                                                        \
+        WL_SHT_LOAD(t);                                                                         \
+        float16 y = vload16(t, tab);                                                            \
+        a0 = a0 + v0 * y;                                                                       \
+        a1 = a1 + v1 * y;                                                                       \
+        a2 = a2 + v2 * y;                                                                       \
+        a3 = a3 + v3 * y;                                                                       \
+        a4 = a4 + v4 * y;                                                                       \
+        a5 = a5 + v5 * y;                                                                       \
+        a6 = a6 + v6 * y;                                                                       \
+        a7 = a7 + v7 * y;                                                                       \
+    } while (0)
+
+#define WL_SHT_BLOCK 256u /* texels per first-level block of wl_sh_project_rows (a multiple of 16) */
+
+/* t[r][i] = sum over texels t of T[r][t] Y_i(d_t) for a chunk of dense transport rows, T already
+ * times the solid angle. table[(i / 16) N + t] holds Y_i(d_t) for 16 coefficients as one float16
+ * (zero past K). A work-item owns WL_SHT_ROWS rows x 16 coefficients and sums each over t = 0,
+ * 1, ..., N - 1 in order within blocks of WL_SHT_BLOCK texels, then the blocks in order (error
+ * bound gamma_(B + N / B) instead of gamma_N, docs/STABILITY.md), so every output has one
+ * summation order whatever the group size or the chunk. T is padded to a multiple of WL_SHT_ROWS rows. Runs of 16 texels where all of the
+ * work-item's rows are +0 (the hemisphere behind a receiver) are skipped, which changes no bit:
+ * an accumulator that starts at +0 never becomes -0, and x + (+0) = x. Consecutive work-items
+ * share a coefficient block, so its slab of the table stays in cache. */
+__kernel void wl_sh_project_rows(__global const float *T, const uint N, const uint rows,
+                                 __global const float *table, const uint K, __global float *out)
+{
+    uint blocks_r = (rows + WL_SHT_ROWS - 1) / WL_SHT_ROWS;
+    uint g = get_global_id(0);
+    if (g >= blocks_r * ((K + 15) / 16)) return;
+    uint cb = g / blocks_r, rb = g % blocks_r;
+    __global const float *tab = table + (size_t)cb * N * 16;
+    __global const float *p0 = T + (size_t)rb * WL_SHT_ROWS * N;
+    float16 a0 = (float16)(0.0f), a1 = a0, a2 = a0, a3 = a0, a4 = a0, a5 = a0, a6 = a0, a7 = a0;
+    /* Two-level blocked summation: a* sum one block of WL_SHT_BLOCK texels, s* the blocks. */
+    float16 s0 = a0, s1 = a0, s2 = a0, s3 = a0, s4 = a0, s5 = a0, s6 = a0, s7 = a0;
+    uint full = N / 16 * 16;
+    for (uint t0 = 0; t0 < full; t0 += 16) {
+        if (t0 % WL_SHT_BLOCK == 0 && t0) {
+            s0 = s0 + a0; s1 = s1 + a1; s2 = s2 + a2; s3 = s3 + a3;
+            s4 = s4 + a4; s5 = s5 + a5; s6 = s6 + a6; s7 = s7 + a7;
+            a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = (float16)(0.0f);
+        }
+        uint16 m = as_uint16(vload16(0, p0 + t0)) | as_uint16(vload16(0, p0 + N + t0)) |
+                   as_uint16(vload16(0, p0 + 2 * N + t0)) | as_uint16(vload16(0, p0 + 3 * N + t0)) |
+                   as_uint16(vload16(0, p0 + 4 * N + t0)) | as_uint16(vload16(0, p0 + 5 * N + t0)) |
+                   as_uint16(vload16(0, p0 + 6 * N + t0)) | as_uint16(vload16(0, p0 + 7 * N + t0));
+        uint8 m8 = m.lo | m.hi;
+        uint4 m4 = m8.lo | m8.hi;
+        uint2 m2 = m4.lo | m4.hi;
+        if ((m2.x | m2.y) == 0u) continue;
+        for (uint t = t0; t < t0 + 16; t++) WL_SHT_STEP(t);
+    }
+    for (uint t = full; t < N; t++) WL_SHT_STEP(t);
+    float16 acc[WL_SHT_ROWS] = {s0 + a0, s1 + a1, s2 + a2, s3 + a3, s4 + a4, s5 + a5, s6 + a6, s7 + a7};
+    for (uint r = 0; r < WL_SHT_ROWS; r++) {
+        uint row = rb * WL_SHT_ROWS + r;
+        if (row >= rows) break;
+        float lane[16];
+        vstore16(acc[r], 0, lane);
+        for (uint j = 0; j < 16 && cb * 16 + j < K; j++) out[(size_t)row * K + cb * 16 + j] = lane[j];
+    }
+}
+#undef WL_SHT_STEP
+#undef WL_SHT_LOAD
+
+/* The sum of 16 lanes by one fixed tree (halves, then halves of those). */
+static float wl_sum16(float16 a)
+{
+    float8 h = a.lo + a.hi;
+    float4 q = h.lo + h.hi;
+    float2 d = q.lo + q.hi;
+    return d.x + d.y;
+}
+
+/* One frame of the dense K-term product: per row r, albedo_r * sum_i coef[r][i] c_i, for rows
+ * [g per, (g + 1) per) of work-item g. coef rows are `stride` floats apart (the stored terms);
+ * light is planar (R, G, B), `blocks` x 16 floats each, zero past the K terms used, so the
+ * coefficients read past K (finite: the loader checks) add exact zeros. Each row is summed in
+ * 16 lanes (i mod 16) in order of i, then by wl_sum16: one order on every device. */
+__kernel void wl_sh_relight_rows(__global const float *coef, const uint stride, const uint blocks,
+                                 const uint rows, const uint per, __global const float *light,
+                                 __global const float4 *albedo, __global float4 *row_out)
+{
+    uint g = get_global_id(0);
+    uint P = blocks * 16u;
+    uint r1 = min(rows, (g + 1u) * per);
+    for (uint r = g * per; r < r1; r++) {
+        __global const float *row = coef + (size_t)r * stride;
+        float16 ar = (float16)(0.0f), ag = (float16)(0.0f), ab = (float16)(0.0f);
+        for (uint b = 0; b < blocks; b++) {
+            float16 t = vload16(0, row + 16u * b);
+            ar = ar + t * vload16(b, light);
+            ag = ag + t * vload16(b, light + P);
+            ab = ab + t * vload16(b, light + 2u * P);
+        }
+        float4 al = albedo[r];
+        row_out[r] = (float4)(al.x * wl_sum16(ar), al.y * wl_sum16(ag), al.z * wl_sum16(ab), 0.0f);
+    }
 }

@@ -15,6 +15,7 @@ add_library(wavelight SHARED
   encode.c
   relight.c
   sh.c
+  sh_transport.c
   linear.c
   ${WL_KERNELS_EMBEDDED}
 )
@@ -45,7 +46,8 @@ target_link_libraries(wavelight PRIVATE wavelight_scene PkgConfig::EXPAT PkgConf
 # Transport precompute and reference (Embree 3 ray tracing) in their own object library, so that
 # only they see Embree's headers.
 find_package(embree 3 CONFIG REQUIRED)
-add_library(wavelight_precompute OBJECT rays.c sampling.c precompute.c reference.c ply_write.c)
+add_library(wavelight_precompute OBJECT rays.c sampling.c precompute.c reference.c ply_write.c
+  vertex_view.c)
 target_include_directories(wavelight_precompute PRIVATE ${PROJECT_SOURCE_DIR}/include
   ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(wavelight_precompute PRIVATE CL_TARGET_OPENCL_VERSION=120)

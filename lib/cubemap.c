@@ -40,6 +40,17 @@ unsigned wl_cubemap_size(wl_cubemap cube) { return cube ? cube->n : 0; }
 float *wl_cubemap_data(wl_cubemap cube) { return cube ? cube->data : NULL; }
 size_t wl_cubemap_texel_count(wl_cubemap cube) { return cube ? (size_t)6 * cube->n * cube->n : 0; }
 
+int wl_unit_vector(const double v[3], double out[3])
+{
+    double m = fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2])));
+    if (!isfinite(v[0]) || !isfinite(v[1]) || !isfinite(v[2]) || !(m > 0)) return 0;
+    double a = v[0] / m, b = v[1] / m, c = v[2] / m, len = sqrt(a * a + b * b + c * c);
+    out[0] = a / len;
+    out[1] = b / len;
+    out[2] = c / len;
+    return 1;
+}
+
 /* The inverse of the OpenGL major-axis table (sc = a, tc = b, |ma| = 1). */
 void wl_cube_face_point(unsigned face, double a, double b, double d[3])
 {

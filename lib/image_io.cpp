@@ -128,6 +128,18 @@ extern "C" wl_result wl_image_read_rgb(wl_context ctx, const char *path, float *
     return WL_OK;
 }
 
+extern "C" wl_result wl_image_read(wl_context ctx, const char *path, float **rgb_out,
+                                   unsigned *width, unsigned *height)
+{
+    if (rgb_out) *rgb_out = nullptr;
+    if (!path || !rgb_out || !width || !height)
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_image_read: NULL argument");
+    unsigned channels = 0;
+    return wl_image_read_rgb(ctx, path, rgb_out, width, height, &channels);
+}
+
+extern "C" void wl_image_free(float *rgb) { std::free(rgb); }
+
 extern "C" wl_result wl_image_write(wl_context ctx, const char *path, const float *rgb,
                                     unsigned width, unsigned height, float exposure)
 {

@@ -11,15 +11,15 @@ wl_result wl_receiver_importance(wl_context ctx, unsigned n, const double normal
     if (!normal || !weights)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_receiver_importance: NULL argument");
     WL_CHECK(wl_check_cube_size(ctx, n));
-    double len = sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]);
-    if (!(len > 0) || !isfinite(len))
+    double nu[3];
+    if (!wl_unit_vector(normal, nu))
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_receiver_importance: the normal is zero or not finite");
     for (unsigned f = 0; f < 6; f++)
         for (unsigned j = 0; j < n; j++)
             for (unsigned i = 0; i < n; i++) {
                 double d[3];
                 wl_cube_texel_dir(n, f, i, j, 0.5, 0.5, d);
-                double c = (d[0] * normal[0] + d[1] * normal[1] + d[2] * normal[2]) / len;
+                double c = d[0] * nu[0] + d[1] * nu[1] + d[2] * nu[2];
                 weights[((size_t)f * n + j) * n + i] =
                     (float)((c > 0 ? c : 0) * wl_cube_texel_solid_angle(n, i, j) / WL_PI);
             }

@@ -41,7 +41,19 @@ static wl_result mesh_alloc(wl_context ctx, wl_mesh *m, size_t nv, size_t nt, in
 
 /* ---- Files ----------------------------------------------------------------------------------- */
 
+static wl_result load_file(wl_context ctx, const char *path, int ordered, wl_mesh *out);
+
 wl_result wl_mesh_load_file(wl_context ctx, const char *path, wl_mesh *out)
+{
+    return load_file(ctx, path, 0, out);
+}
+
+wl_result wl_mesh_load_file_ordered(wl_context ctx, const char *path, wl_mesh *out)
+{
+    return load_file(ctx, path, 1, out);
+}
+
+static wl_result load_file(wl_context ctx, const char *path, int ordered, wl_mesh *out)
 {
     memset(out, 0, sizeof *out);
     FILE *f = fopen(path, "rb");
@@ -61,11 +73,26 @@ wl_result wl_mesh_load_file(wl_context ctx, const char *path, wl_mesh *out)
     /* Triangulate like Mitsuba's loaders; join identical vertices because Mitsuba's OBJ loader
      * shares a vertex between faces that use the same (position, uv, normal) triple, which is what
      * its computed smooth normals average over. Degenerate triangles are left for us to count. */
+    /* Ordered: no post-processing at all, so Assimp keeps the file's vertices, unreferenced and
+     * repeated ones included, in the file's order (tested by test_vertex). */
     const struct aiScene *sc = aiImportFile(
-        path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
+        path, ordered ? 0u
+                      : aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
     if (!sc)
         return wl_fail(ctx, WL_ERROR_BAD_DATA, "cannot read mesh file \"%s\": %s", path,
                        aiGetErrorString());
+    if (ordered) {
+        unsigned other = 0;
+        for (unsigned i = 0; i < sc->mNumMeshes; i++)
+            for (unsigned j = 0; j < sc->mMeshes[i]->mNumFaces; j++)
+                other += sc->mMeshes[i]->mFaces[j].mNumIndices != 3;
+        if (sc->mNumMeshes != 1 || other) {
+            aiReleaseImport(sc);
+            return wl_fail(ctx, WL_ERROR_BAD_DATA,
+                           "mesh file \"%s\" is not one mesh of triangles (%u meshes, %u faces "
+                           "that are not triangles)", path, sc->mNumMeshes, other);
+        }
+    }
 
     size_t nv = 0, nt = 0;
     int all_normals = 1;

@@ -13,6 +13,7 @@
 #include "precompute_internal.h"
 #include "rays.h"
 #include "sampling.h"
+#include "sh_transport.h"
 #include "wl_internal.h"
 #include "wlt.h"
 
@@ -194,25 +195,29 @@ static void add_lane(wl_packet *pk, const float o[3], const float d[3], uint32_t
     pk->weight[k] = wgt;
 }
 
-/* acc += sum over texels of V f Omega for the sub-cells that pixel sample j uses. */
-static void accumulate_sample(const job *jb, worker *w, const sample_hit *sh, unsigned j,
-                              double *acc)
+/* acc += sum over texels of scale V f Omega for the sub-cells of the tables [j0, j0 + tables):
+ * table j holds, per texel, the sub-cell that pixel sample j uses, so (j, 1, 1) is sample j's own
+ * sub-cell of every texel and (0, S^2, 1 / S^2) every sub-cell of every texel. */
+static void accumulate_sample(const job *jb, worker *w, const sample_hit *sh, unsigned j0,
+                              unsigned tables, double scale, double *acc)
 {
-    const wl_subcell *cells = jb->cells + (size_t)j * jb->N;
     float above[3], below[3];
     wl_rays_origins(&jb->rays, &sh->h, above, below);
     const double *ng = sh->h.ng;
     wl_packet pk;
     pk.count = 0;
-    for (size_t t = 0; t < jb->N; t++) {
-        const wl_subcell *c = &cells[t];
-        double d[3] = {c->d[0], c->d[1], c->d[2]};
-        double f = wl_bsdf_eval_scalar(sh->mat, sh->h.ns, sh->h.wi, d);
-        if (!(f > 0.0)) continue;
-        /* Leave on the side of the geometric surface the direction points to. */
-        const float *o = d[0] * ng[0] + d[1] * ng[1] + d[2] * ng[2] >= 0.0 ? above : below;
-        add_lane(&pk, o, c->d, (uint32_t)t, (float)(f * c->omega));
-        if (pk.count == 16) flush_packet(jb, w, &pk, acc);
+    for (unsigned j = j0; j < j0 + tables; j++) {
+        const wl_subcell *cells = jb->cells + (size_t)j * jb->N;
+        for (size_t t = 0; t < jb->N; t++) {
+            const wl_subcell *c = &cells[t];
+            double d[3] = {c->d[0], c->d[1], c->d[2]};
+            double f = wl_bsdf_eval_scalar(sh->mat, sh->h.ns, sh->h.wi, d);
+            if (!(f > 0.0)) continue;
+            /* Leave on the side of the geometric surface the direction points to. */
+            const float *o = d[0] * ng[0] + d[1] * ng[1] + d[2] * ng[2] >= 0.0 ? above : below;
+            add_lane(&pk, o, c->d, (uint32_t)t, (float)(f * c->omega * scale));
+            if (pk.count == 16) flush_packet(jb, w, &pk, acc);
+        }
     }
     flush_packet(jb, w, &pk, acc);
 }
@@ -281,15 +286,29 @@ static void unit_rows(job *jb, worker *w, chunk_task *ct, size_t k)
         accumulate_vertex(jb, w, unit, w->acc);
     } else {
         unit = jb->order[k];
+        /* The camera rays first: a sample's rule depends on its group's final size. */
+        sample_hit sh[64];
+        uint64_t hit = 0;
         for (unsigned j = 0; j < jb->L; j++) {
-            sample_hit sh;
             w->camera_rays++;
-            if (!pixel_sample(jb, unit, j, &sh, &g)) continue;
-            if (sh.group >= count) { /* cannot happen: the prepass traced the same rays */
+            if (!pixel_sample(jb, unit, j, &sh[j], &g)) continue;
+            if (sh[j].group >= count) { /* cannot happen: the prepass traced the same rays */
                 w->failed = 1;
                 return;
             }
-            accumulate_sample(jb, w, &sh, j, w->acc + (size_t)sh.group * N);
+            hit |= 1ull << j;
+        }
+        /* A group of all S^2 samples (a fully covered pixel of one material): sample j takes one
+         * sub-cell per texel, the S^2 samples every sub-cell once. A smaller group (silhouettes,
+         * material edges): each of its samples takes every sub-cell at weight 1 / S^2, so the row
+         * is the reference's integral over exactly those samples (docs/PRECOMPUTE.md). */
+        for (unsigned j = 0; j < jb->L; j++) {
+            if (!(hit >> j & 1)) continue;
+            double *acc = w->acc + (size_t)sh[j].group * N;
+            if (g.members[sh[j].group] == jb->L)
+                accumulate_sample(jb, w, &sh[j], j, 1, 1.0, acc);
+            else
+                accumulate_sample(jb, w, &sh[j], 0, jb->L, 1.0 / jb->L, acc);
         }
     }
     for (unsigned r = 0; r < count; r++) {
@@ -456,6 +475,13 @@ static wl_result parse_options(wl_context ctx, const wl_precompute_options *in,
                        WL_WLT_MAX_TILE_ROWS);
     if (o->threads == 0) o->threads = wl_default_threads();
     if (o->threads > 64) o->threads = 64;
+    /* Callers built before sh_terms existed pass a smaller size and keep the default 0. */
+    unsigned L = 0;
+    while (L * L < o->sh_terms && L <= WL_SH_MAX_ORDER) L++;
+    if (o->sh_terms && (L * L != o->sh_terms || L > WL_SH_MAX_ORDER))
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
+                       "sh_terms %u is not a square L^2 with 1 <= L <= %d", o->sh_terms,
+                       WL_SH_MAX_ORDER);
     return WL_OK;
 }
 
@@ -640,7 +666,19 @@ static void fill_meta(const job *jb, const wl_precompute_options *o, uint64_t ha
     } else {
         m->envmap_scale = 1.0;
         wl_mat4_identity(m->envmap_to_world);
+        /* A constant emitter, or none (black): the file remembers it, so a render needs no --env. */
+        m->constant = 1;
+        for (int c = 0; c < 3; c++)
+            m->constant_rgb[c] =
+                s->emitter.type == WL_EMITTER_TYPE_CONSTANT ? (float)s->emitter.radiance[c] : 0.0f;
     }
+    /* Vertex mode's rows are vertices: the film is kept so the mesh can be ray-cast as seen. */
+    if (jb->mode == WL_TRANSPORT_VERTEX) {
+        m->film_width = s->camera.width;
+        m->film_height = s->camera.height;
+    }
+    m->principal_offset[0] = s->camera.principal_offset[0];
+    m->principal_offset[1] = s->camera.principal_offset[1];
 }
 
 wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precompute_options *opts,
@@ -687,7 +725,21 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
                         out_path, done, (unsigned long long)jb.total_rows);
     }
     st.rows_resumed = done;
-    if (r == WL_OK && o.progress && o.progress(o.progress_user, done, jb.total_rows))
+    /* The SH companion (out_path + ".sh") journals beside the .wlt, each chunk before the .wlt's:
+     * it keeps at most the rows the .wlt journal kept, and if it kept fewer (lost, or the earlier
+     * run had no sh_terms) those chunks are traced again for it alone. */
+    wl_sht_writer shw = NULL;
+    uint64_t sh_done = 0;
+    if (r == WL_OK && w && o.sh_terms) {
+        char *shp = with_suffix(out_path, ".sh");
+        wl_sht_meta sm = {o.sh_terms, jb.n, (uint32_t)jb.mode, jb.width, jb.height, o.chunk_rows,
+                          jb.total_rows, hash};
+        r = shp ? wl_sht_writer_open(ctx, shp, &sm, o.resume, done, &shw, &sh_done)
+                : wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+        free(shp);
+    }
+    uint64_t start = shw && sh_done < done ? sh_done : done; /* the first row traced */
+    if (r == WL_OK && o.progress && o.progress(o.progress_user, start, jb.total_rows))
         r = wl_fail(ctx, WL_ERROR_CANCELLED, "precompute stopped by the progress callback");
     wl_wlt_row_info *winfo = r == WL_OK ? malloc(o.chunk_rows * sizeof *winfo) : NULL;
     if (r == WL_OK && !winfo) r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
@@ -695,7 +747,7 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
     wl_parallel par = {0, NULL};
     int running = 0;
     double t_rows = wl_now();
-    uint64_t lo = done;
+    uint64_t lo = start;
     if (r == WL_OK && lo < jb.total_rows) {
         chunk_setup(&tasks[0], &jb, lo,
                     lo + o.chunk_rows < jb.total_rows ? lo + o.chunk_rows : jb.total_rows);
@@ -726,7 +778,8 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
             r = wl_fail(ctx, WL_ERROR_CANCELLED, "precompute stopped by the rows callback");
             break;
         }
-        if (w) {
+        if (shw && ct->lo >= sh_done) r = wl_sht_writer_add(shw, ct->lo, rows, ct->texels, ct->info);
+        if (r == WL_OK && w && ct->lo >= done) {
             for (size_t i = 0; i < rows; i++) {
                 winfo[i].pixel = ct->info[i].pixel;
                 memcpy(winfo[i].albedo, ct->info[i].albedo, sizeof winfo[i].albedo);
@@ -753,6 +806,15 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
             st.encode_s += wl_now() - t0;
         } else {
             wl_wlt_writer_abort(w); /* the journal stays for --resume */
+        }
+    }
+    if (shw) {
+        if (r == WL_OK) {
+            double t0 = wl_now();
+            r = wl_sht_writer_finish(shw);
+            st.encode_s += wl_now() - t0;
+        } else {
+            wl_sht_writer_abort(shw);
         }
     }
     if (r == WL_OK && out_path) {

@@ -20,37 +20,49 @@ static void on_error(void *user, enum RTCError code, const char *str)
 
 wl_result wl_rays_create(const struct wl_scene_t *s, wl_rays *out)
 {
-    memset(out, 0, sizeof *out);
-    out->s = s;
-    if (s->triangle_count == 0)
+    if (s->triangle_count == 0) {
+        memset(out, 0, sizeof *out);
         return wl_fail(s->ctx, WL_ERROR_BAD_DATA, "%s: the scene has no triangles to trace",
                        s->path ? s->path : "scene");
-    if (s->triangle_count > UINT32_MAX || s->vertex_count > UINT32_MAX)
-        return wl_fail(s->ctx, WL_ERROR_UNSUPPORTED, "more than 2^32 triangles or vertices");
+    }
+    WL_CHECK(wl_rays_create_mesh(s->ctx, s->vertex_count, s->positions, s->triangle_count,
+                                 s->indices, out));
+    out->s = s;
+    return WL_OK;
+}
+
+wl_result wl_rays_create_mesh(wl_context ctx, size_t vertex_count, const float *positions,
+                              size_t triangle_count, const uint32_t *indices, wl_rays *out)
+{
+    memset(out, 0, sizeof *out);
+    if (triangle_count == 0)
+        return wl_fail(ctx, WL_ERROR_BAD_DATA, "no triangles to trace");
+    if (triangle_count > UINT32_MAX || vertex_count > UINT32_MAX)
+        return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "more than 2^32 triangles or vertices");
     out->device = rtcNewDevice("verbose=0");
     if (!out->device)
-        return wl_fail(s->ctx, WL_ERROR_UNSUPPORTED, "cannot create an Embree device (error %d)",
+        return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "cannot create an Embree device (error %d)",
                        (int)rtcGetDeviceError(NULL));
     rtcSetDeviceErrorFunction(out->device, on_error, out);
     out->scene = rtcNewScene(out->device);
     RTCGeometry g = rtcNewGeometry(out->device, RTC_GEOMETRY_TYPE_TRIANGLE);
     float *v = g ? rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                           3 * sizeof(float), s->vertex_count) : NULL;
+                                           3 * sizeof(float), vertex_count) : NULL;
     unsigned *ix = g ? rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                               3 * sizeof(unsigned), s->triangle_count) : NULL;
+                                               3 * sizeof(unsigned), triangle_count) : NULL;
     if (!out->scene || !v || !ix) {
         if (g) rtcReleaseGeometry(g);
-        wl_result e = wl_fail(s->ctx, WL_ERROR_OUT_OF_MEMORY, "cannot build the Embree scene: %s",
+        wl_result e = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "cannot build the Embree scene: %s",
                               out->error[0] ? out->error : "out of memory");
         wl_rays_destroy(out);
         return e;
     }
-    memcpy(v, s->positions, s->vertex_count * 3 * sizeof(float));
-    memcpy(ix, s->indices, s->triangle_count * 3 * sizeof(unsigned));
+    memcpy(v, positions, vertex_count * 3 * sizeof(float));
+    memcpy(ix, indices, triangle_count * 3 * sizeof(unsigned));
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-    for (size_t i = 0; i < s->vertex_count; i++)
+    for (size_t i = 0; i < vertex_count; i++)
         for (int k = 0; k < 3; k++) {
-            double x = s->positions[3 * i + k];
+            double x = positions[3 * i + k];
             if (x < lo[k]) lo[k] = x;
             if (x > hi[k]) hi[k] = x;
         }
@@ -64,13 +76,11 @@ wl_result wl_rays_create(const struct wl_scene_t *s, wl_rays *out)
     rtcSetSceneBuildQuality(out->scene, RTC_BUILD_QUALITY_HIGH);
     rtcCommitScene(out->scene);
     if (rtcGetDeviceError(out->device) != RTC_ERROR_NONE || out->error[0]) {
-        wl_result e = wl_fail(s->ctx, WL_ERROR_UNSUPPORTED, "cannot build the Embree scene: %s",
+        wl_result e = wl_fail(ctx, WL_ERROR_UNSUPPORTED, "cannot build the Embree scene: %s",
                               out->error[0] ? out->error : "unknown error");
         wl_rays_destroy(out);
         return e;
     }
-    const double *m = s->camera.to_world;
-    for (int k = 0; k < 3; k++) out->forward[k] = m[4 * k + 2];
     return WL_OK;
 }
 
@@ -96,38 +106,19 @@ int wl_rays_camera(const wl_rays *r, double px, double py, wl_surface *hit, doub
     double o[3], d[3];
     if (wl_scene_camera_ray((wl_scene)s, px, py, o, d) != WL_OK) return 0;
     if (dir) memcpy(dir, d, sizeof d);
-    double cosv = d[0] * r->forward[0] + d[1] * r->forward[1] + d[2] * r->forward[2];
-    RTCIntersectContext ic;
-    rtcInitIntersectContext(&ic);
-    RTCRayHit rh;
-    rh.ray.org_x = (float)o[0];
-    rh.ray.org_y = (float)o[1];
-    rh.ray.org_z = (float)o[2];
-    rh.ray.dir_x = (float)d[0];
-    rh.ray.dir_y = (float)d[1];
-    rh.ray.dir_z = (float)d[2];
-    rh.ray.tnear = 0.0f;
-    /* Mitsuba's maxt: from the near plane to the far plane along the ray. */
-    rh.ray.tfar = cosv > 0 ? (float)((s->camera.far_clip - s->camera.near_clip) / cosv) : INFINITY;
-    rh.ray.time = 0.0f;
-    rh.ray.mask = 0xffffffffu;
-    rh.ray.id = 0;
-    rh.ray.flags = 0;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(r->scene, &ic, &rh);
-    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return 0;
-    uint32_t t = rh.hit.primID;
+    float u, v;
+    uint32_t t;
+    if (!wl_rays_first_hit(r, &s->camera, o, d, &t, &u, &v)) return 0;
     const uint32_t *ix = s->indices + 3 * (size_t)t;
     const float *p0 = s->positions + 3 * (size_t)ix[0], *p1 = s->positions + 3 * (size_t)ix[1],
                 *p2 = s->positions + 3 * (size_t)ix[2];
     const float *n0 = s->normals + 3 * (size_t)ix[0], *n1 = s->normals + 3 * (size_t)ix[1],
                 *n2 = s->normals + 3 * (size_t)ix[2];
-    double u = rh.hit.u, v = rh.hit.v, w = 1.0 - u - v;
+    double bu = u, bv = v, w = 1.0 - bu - bv;
     double e1[3], e2[3];
     for (int k = 0; k < 3; k++) {
-        hit->p[k] = w * p0[k] + u * p1[k] + v * p2[k];
-        hit->ns[k] = w * n0[k] + u * n1[k] + v * n2[k];
+        hit->p[k] = w * p0[k] + bu * p1[k] + bv * p2[k];
+        hit->ns[k] = w * n0[k] + bu * n1[k] + bv * n2[k];
         e1[k] = (double)p1[k] - p0[k];
         e2[k] = (double)p2[k] - p0[k];
         hit->wi[k] = -d[k];
@@ -139,6 +130,38 @@ int wl_rays_camera(const wl_rays *r, double px, double py, wl_surface *hit, doub
     normalize(hit->ns);
     hit->tri = t;
     hit->material = s->shapes[s->triangle_shape[t]].material;
+    return 1;
+}
+
+int wl_rays_first_hit(const wl_rays *r, const wl_camera *cam, const double o[3], const double d[3],
+                      uint32_t *tri, float *u, float *v)
+{
+    /* The camera's viewing axis: the third column of to_world. */
+    const double *m = cam->to_world;
+    double cosv = d[0] * m[2] + d[1] * m[6] + d[2] * m[10];
+    RTCIntersectContext ic;
+    rtcInitIntersectContext(&ic);
+    RTCRayHit rh;
+    rh.ray.org_x = (float)o[0];
+    rh.ray.org_y = (float)o[1];
+    rh.ray.org_z = (float)o[2];
+    rh.ray.dir_x = (float)d[0];
+    rh.ray.dir_y = (float)d[1];
+    rh.ray.dir_z = (float)d[2];
+    rh.ray.tnear = 0.0f;
+    /* Mitsuba's maxt: from the near plane to the far plane along the ray. */
+    rh.ray.tfar = cosv > 0 ? (float)((cam->far_clip - cam->near_clip) / cosv) : INFINITY;
+    rh.ray.time = 0.0f;
+    rh.ray.mask = 0xffffffffu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(r->scene, &ic, &rh);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return 0;
+    *tri = rh.hit.primID;
+    *u = rh.hit.u;
+    *v = rh.hit.v;
     return 1;
 }
 

@@ -24,12 +24,15 @@ typedef struct wl_rays {
     RTCScene scene;
     const struct wl_scene_t *s;
     double extent;        /* diagonal of the scene's bounding box */
-    double forward[3];    /* the camera's viewing axis (world) */
     char error[256];      /* Embree's first error message */
 } wl_rays;
 
 /* Builds the BVH (robust, high quality) of every triangle of s. Fails on s's context. */
 wl_result wl_rays_create(const struct wl_scene_t *s, wl_rays *out);
+/* The same BVH over a bare triangle mesh (a vertex-mode .wlt.ply); out->s is NULL, so only
+ * wl_rays_first_hit and the occlusion calls apply. Fails on ctx. */
+wl_result wl_rays_create_mesh(wl_context ctx, size_t vertex_count, const float *positions,
+                              size_t triangle_count, const uint32_t *indices, wl_rays *out);
 void wl_rays_destroy(wl_rays *r);
 
 /* What a camera ray hit: world position recomputed from the barycentrics in double, unit
@@ -42,6 +45,11 @@ typedef struct wl_surface {
 /* Traces the camera ray through film position (px, py) with rtcIntersect1. Returns 1 on a hit;
  * dir (may be NULL) gets the ray direction either way. */
 int wl_rays_camera(const wl_rays *r, double px, double py, wl_surface *hit, double dir[3]);
+/* The first triangle along camera cam's ray (o, d) (wl_camera_ray's), from the near plane to the
+ * far plane (rtcIntersect1 from t = 0 to (far - near) / cos): 1 and the triangle with Embree's
+ * barycentrics (hit point (1 - u - v) p0 + u p1 + v p2), or 0. */
+int wl_rays_first_hit(const wl_rays *r, const wl_camera *cam, const double o[3], const double d[3],
+                      uint32_t *tri, float *u, float *v);
 
 /* The offset of a ray origin off a surface at p: 2^-14 max(max_k |p_k|, extent / 100). */
 double wl_rays_epsilon(const wl_rays *r, const double p[3]);

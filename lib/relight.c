@@ -226,15 +226,24 @@ wl_result wl_transport_get_info(wl_transport t, wl_transport_info *out)
     out->quantization = (int32_t)t->quantization;
     out->index_bytes = t->index_bytes;
     memcpy(out->camera_to_world, m->camera_to_world, sizeof out->camera_to_world);
-    out->fov_x_degrees = m->fov_x;
+    out->fov_x_degrees = m->fov_x * 180.0 / WL_PI; /* the file holds radians */
     out->near_clip = m->near_clip;
     out->far_clip = m->far_clip;
     out->envmap = t->meta.envmap;
     out->envmap_scale = m->envmap_scale;
     memcpy(out->envmap_to_world, m->envmap_to_world, sizeof out->envmap_to_world);
     out->job_hash = m->job_hash;
+    out->film_width = m->film_width;
+    out->film_height = m->film_height;
+    out->has_constant = (int32_t)m->constant;
+    for (int c = 0; c < 3; c++) out->constant_radiance[c] = m->constant_rgb[c];
+    out->principal_offset[0] = m->principal_offset[0];
+    out->principal_offset[1] = m->principal_offset[1];
     return WL_OK;
 }
+
+wl_context wl_transport_context(wl_transport t) { return t ? t->ctx : NULL; }
+const wl_wlt_meta *wl_transport_meta(wl_transport t) { return t ? &t->meta : NULL; }
 
 const float *wl_transport_importance(wl_transport t) { return t ? t->importance : NULL; }
 
@@ -374,4 +383,37 @@ void wl_transport_streamed(wl_transport t, uint64_t *payload, uint64_t *lists, u
     *payload = t ? t->last_payload : 0;
     *lists = t ? t->list_bytes : 0;
     *rows = t ? t->last_rows_bytes : 0;
+}
+
+/* ---- Lent to the SH baseline (lib/sh_transport.c, declared in lib/sh_transport.h) ---------- */
+/* Kept apart from the wavelet path above: the SH product computes its own per-row RGB (albedo
+ * applied) and reuses the resolve kernel, the rows' coverage and the pixel ranges from here. */
+
+#include "sh_transport.h"
+
+wl_result wl_transport_resolve_rows(wl_transport t, cl_mem row_values, const float *background_rgb,
+                                    float *out_rgb, double *resolve_ms)
+{
+    wl_context ctx = t->ctx;
+    size_t bytes = t->pixels * 3 * sizeof(float);
+    if (background_rgb) WL_CHECK(wl_mem_write(ctx, t->background, 0, bytes, background_rgb));
+    cl_kernel kr;
+    WL_CHECK(wl_get_kernel(ctx, "relight", "wl_relight_resolve", &kr));
+    double t0 = 0;
+    if (resolve_ms) {
+        WL_CHECK(wl_finish(ctx));
+        t0 = wl_now();
+    }
+    cl_uint has_bg = background_rgb != NULL, pixels = (cl_uint)t->pixels;
+    cl_mem bgm = background_rgb ? t->background : row_values;
+    WL_CHECK(wl_set_args(ctx, kr, "wl_relight_resolve", 7, sizeof(cl_mem), &t->pixel_rows,
+                         sizeof(cl_mem), &row_values, sizeof(cl_mem), &t->row_factor,
+                         sizeof(cl_mem), &bgm, sizeof has_bg, &has_bg, sizeof pixels, &pixels,
+                         sizeof(cl_mem), &t->out));
+    WL_CHECK(wl_launch_1d(ctx, kr, t->pixels, 0));
+    if (resolve_ms) {
+        WL_CHECK(wl_finish(ctx));
+        *resolve_ms = 1e3 * (wl_now() - t0);
+    }
+    return bytes ? wl_mem_read(ctx, t->out, 0, bytes, out_rgb) : WL_OK;
 }

@@ -1717,7 +1717,12 @@ wl_result wl_scene_camera_ray(wl_scene s, double px, double py, double origin[3]
     if (!s || !origin || !dir || !isfinite(px) || !isfinite(py))
         return wl_fail(s ? s->ctx : NULL, WL_ERROR_INVALID_ARGUMENT,
                        "wl_scene_camera_ray: NULL argument or non-finite position");
-    const wl_camera *c = &s->camera;
+    wl_camera_ray(&s->camera, px, py, origin, dir);
+    return WL_OK;
+}
+
+void wl_camera_ray(const wl_camera *c, double px, double py, double origin[3], double dir[3])
+{
     /* perspective.cpp sample_ray: position_sample in [0,1]^2 (+ principal point offset) through
      * sample_to_camera = inverse of sensor.h perspective_projection, i.e.
      * scale(-0.5, -0.5 aspect, 1) * translate(-1, -1/aspect, 0) * perspective(fov_x): camera
@@ -1734,5 +1739,4 @@ wl_result wl_scene_camera_ray(wl_scene s, double px, double py, double origin[3]
     /* The camera's rotation keeps dir unit; the ray starts on the near plane. */
     double near_t = c->near_clip / d[2];
     for (int r = 0; r < 3; r++) origin[r] = m[4 * r + 3] + dir[r] * near_t;
-    return WL_OK;
 }

@@ -101,6 +101,9 @@ void wl_mesh_free(wl_mesh *m);
 /* Reads an OBJ or PLY file through Assimp (triangulated, identical vertices joined as Mitsuba's
  * loaders do). Fails naming the file when it is missing, unreadable or holds NaN/Inf values. */
 wl_result wl_mesh_load_file(wl_context ctx, const char *path, wl_mesh *out);
+/* The same without joining or reordering: exactly the file's vertices in the file's order (a
+ * vertex-mode mesh, whose vertex ids are transport rows); one mesh of triangles only. */
+wl_result wl_mesh_load_file_ordered(wl_context ctx, const char *path, wl_mesh *out);
 /* Mitsuba's built-in meshes, with their vertex normals. */
 wl_result wl_mesh_rectangle(wl_context ctx, wl_mesh *out);
 wl_result wl_mesh_cube(wl_context ctx, wl_mesh *out);
@@ -125,6 +128,9 @@ wl_result wl_scene_add_note(struct wl_scene_t *s, const char *fmt, ...)
     __attribute__((format(printf, 2, 3)))
 #endif
     ;
+
+/* The camera ray of wl_scene_camera_ray for camera c: unit dir, origin on the near plane. */
+void wl_camera_ray(const wl_camera *c, double px, double py, double origin[3], double dir[3]);
 
 /* 4x4 helpers shared by scene.c and mesh.c. */
 void wl_mat4_identity(double m[16]);

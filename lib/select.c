@@ -1,6 +1,7 @@
 /* Non-linear approximation of lighting: the wl_lighting pipeline object (upload, forward Haar,
  * the launches of kernels/select.cl), the one-shot wl_light_select, the scheme names, and the
- * sparse-to-cubemap reconstruction. */
+ * sparse-to-cubemap reconstruction. The linear-wavelet scheme (a fixed coarse set) goes through
+ * the same pipeline, so the relighting product reads every scheme's selection alike. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -31,13 +32,15 @@ struct wl_lighting_t {
     cl_mem totals;  /* [groups][2] */
     cl_mem out_index;
     cl_mem out_rgb;
+    cl_mem linear_index; /* WL_SELECT_LINEAR: the linear_count coarsest indices, ascending */
+    size_t linear_count; /* valid when linear_index is allocated */
     int has_env;
     int has_weights;
     int selected;   /* a selection is queued or done for the current environment */
     size_t count;   /* its size */
 };
 
-static const char *const scheme_names[] = {"magnitude", "transport", "area"};
+static const char *const scheme_names[] = {"magnitude", "transport", "area", "linear"};
 
 const char *wl_select_scheme_name(wl_select_scheme s)
 {
@@ -55,7 +58,8 @@ wl_result wl_select_scheme_parse(const char *name, wl_select_scheme *out)
             return WL_OK;
         }
     return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT,
-                   "unknown selection scheme \"%s\" (expected magnitude, transport or area)", name);
+                   "unknown selection scheme \"%s\" (expected magnitude, transport, area or linear)",
+                   name);
 }
 
 void wl_sparse_light_free(wl_sparse_light *s)
@@ -91,7 +95,7 @@ void wl_lighting_release(wl_lighting l)
 {
     if (!l) return;
     cl_mem *mems[] = {&l->texels, &l->coef, &l->weights, &l->keys, &l->hist,
-                      &l->state, &l->totals, &l->out_index, &l->out_rgb};
+                      &l->state, &l->totals, &l->out_index, &l->out_rgb, &l->linear_index};
     for (size_t i = 0; i < sizeof mems / sizeof mems[0]; i++) wl_mem_free(*mems[i]);
     wl_context_release(l->ctx);
     free(l);
@@ -170,10 +174,10 @@ static wl_result check_weights(wl_context ctx, const char *fn, const float *w, s
 static wl_result check_select_args(wl_context ctx, const char *fn, wl_select_scheme scheme,
                                    const float *weights, int have_cached_weights)
 {
-    if ((unsigned)scheme > WL_SELECT_AREA)
+    if ((unsigned)scheme > WL_SELECT_LINEAR)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
                        "%s: unknown selection scheme %d (expected WL_SELECT_MAGNITUDE, "
-                       "WL_SELECT_TRANSPORT or WL_SELECT_AREA)", fn, (int)scheme);
+                       "WL_SELECT_TRANSPORT, WL_SELECT_AREA or WL_SELECT_LINEAR)", fn, (int)scheme);
     if (scheme == WL_SELECT_TRANSPORT && !weights && !have_cached_weights)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
                        "%s: the transport scheme needs weights (6 n^2 transport importances)", fn);
@@ -182,6 +186,35 @@ static wl_result check_select_args(wl_context ctx, const char *fn, wl_select_sch
                        "%s: weights are only used by the transport scheme; pass NULL for %s", fn,
                        wl_select_scheme_name(scheme));
     return WL_OK;
+}
+
+/* The linear-wavelet set of `count` terms on the device, computed on the host once per count:
+ * ranks 0 .. count - 1 of wl_haar_linear_index, in ascending index order. */
+static wl_result linear_set(wl_lighting l, size_t count)
+{
+    wl_context ctx = l->ctx;
+    if (l->linear_index && l->linear_count == count) return WL_OK;
+    if (!l->linear_index) WL_CHECK(wl_mem_alloc(ctx, l->total * sizeof(cl_uint), &l->linear_index));
+    l->linear_count = 0;
+    unsigned char *kept = calloc(l->total, 1);
+    cl_uint *index = malloc(count * sizeof *index);
+    wl_result r = kept && index ? WL_OK : wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+    for (size_t q = 0; r == WL_OK && q < count; q++) {
+        uint32_t i = 0;
+        r = wl_haar_linear_index(l->n, (uint32_t)q, &i);
+        if (r != WL_OK) r = wl_fail(ctx, r, "wl_lighting_select: %s", wl_last_error_message(NULL));
+        else kept[i] = 1;
+    }
+    if (r == WL_OK) {
+        size_t j = 0;
+        for (size_t i = 0; i < l->total; i++)
+            if (kept[i]) index[j++] = (cl_uint)i;
+        r = wl_mem_write(ctx, l->linear_index, 0, count * sizeof *index, index);
+    }
+    if (r == WL_OK) l->linear_count = count;
+    free(kept);
+    free(index);
+    return r;
 }
 
 wl_result wl_lighting_select(wl_lighting l, size_t k, wl_select_scheme scheme,
@@ -202,7 +235,16 @@ wl_result wl_lighting_select(wl_lighting l, size_t k, wl_select_scheme scheme,
     }
     l->selected = 0;
     size_t count = k < l->total ? k : l->total;
-    if (count > 0) {
+    if (count > 0 && scheme == WL_SELECT_LINEAR) {
+        WL_CHECK(linear_set(l, count));
+        cl_kernel kg;
+        WL_CHECK(wl_get_kernel(ctx, "select", "wl_select_gather", &kg));
+        cl_uint total = (cl_uint)l->total, ck = (cl_uint)count;
+        WL_CHECK(wl_set_args(ctx, kg, "wl_select_gather", 6, sizeof(cl_mem), &l->coef, sizeof total,
+                             &total, sizeof(cl_mem), &l->linear_index, sizeof ck, &ck,
+                             sizeof(cl_mem), &l->out_index, sizeof(cl_mem), &l->out_rgb));
+        WL_CHECK(wl_launch_1d(ctx, kg, count, 0));
+    } else if (count > 0) {
         cl_kernel kk, kh, kc, ke;
         WL_CHECK(wl_get_kernel(ctx, "select", "wl_select_keys", &kk));
         WL_CHECK(wl_get_kernel(ctx, "select", "wl_select_hist", &kh));

@@ -75,12 +75,11 @@ wl_result wl_sh_eval(unsigned L, const double dir[3], double *out)
     if (L < 1 || L > WL_SH_MAX_ORDER)
         return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "wl_sh_eval: order L = %u is not in [1, %d]",
                        L, WL_SH_MAX_ORDER);
-    double len = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-    if (!(len > 0.0) || !isfinite(len))
+    double d[3];
+    if (!wl_unit_vector(dir, d))
         return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT,
                        "wl_sh_eval: direction (%g, %g, %g) is zero or not finite", dir[0], dir[1],
                        dir[2]);
-    double d[3] = {dir[0] / len, dir[1] / len, dir[2] / len};
     wl_sh_eval_unit(L, d, out);
     return WL_OK;
 }

@@ -114,6 +114,9 @@ struct wl_cubemap_t {
 /* Unnormalised direction through face coordinates (a, b) in [-1, 1]^2, a along the column i,
  * b along the row j (docs/CONVENTIONS.md). */
 void wl_cube_face_point(unsigned face, double a, double b, double dir[3]);
+/* v / |v| into out, scaled by the largest |component| first so that neither tiny nor huge
+ * finite vectors underflow or overflow; 0 (out untouched) for a zero or non-finite v. */
+int wl_unit_vector(const double v[3], double out[3]);
 
 /* ---- Lighting selection on the device (lib/select.c) ---- */
 /* The last selection of l, still on the device: *count indices (uint, ascending) in *index and

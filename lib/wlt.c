@@ -26,6 +26,11 @@
 #define JREC_BYTES 24
 #define HDR_CRC_AT (WL_WLT_HEADER_BYTES - 4)
 #define SEC_TABLE_AT 640
+#define HDR_FILM_AT 760     /* u32 film width, height (vertex mode) */
+#define HDR_CONSTANT_AT 768 /* f32 rgb[3], u32 flag */
+#define HDR_OFFSET_AT 784   /* f64 principal point offset x, y */
+#define HDR_RESERVED_AT 800 /* zero up to the CRC */
+_Static_assert(SEC_TABLE_AT + 24 * WL_WLT_SECTIONS == HDR_FILM_AT, "header layout");
 
 static const char MAGIC_FILE[4] = {'W', 'L', 'T', '1'};
 static const char MAGIC_JOURNAL[4] = {'W', 'L', 'T', 'J'};
@@ -257,6 +262,12 @@ static void header_encode(uint8_t *b, const char magic[4], const wl_wlt_meta *m,
     putd(b, 248, m->envmap_scale);
     for (int i = 0; i < 16; i++) putd(b, 256 + 8 * i, m->envmap_to_world[i]);
     memcpy(b + 384, m->envmap, strnlen(m->envmap, WL_WLT_PATH_MAX - 1));
+    put32(b, HDR_FILM_AT, m->film_width);
+    put32(b, HDR_FILM_AT + 4, m->film_height);
+    for (int c = 0; c < 3; c++) putf(b, HDR_CONSTANT_AT + 4 * c, m->constant_rgb[c]);
+    put32(b, HDR_CONSTANT_AT + 12, m->constant);
+    putd(b, HDR_OFFSET_AT, m->principal_offset[0]);
+    putd(b, HDR_OFFSET_AT + 8, m->principal_offset[1]);
     for (unsigned s = 0; s < WL_WLT_SECTIONS; s++) {
         put64(b, SEC_TABLE_AT + 24 * s, l->off[s]);
         put64(b, SEC_TABLE_AT + 24 * s + 8, l->bytes[s]);
@@ -285,6 +296,12 @@ static void header_decode_meta(const uint8_t *b, wl_wlt_meta *m)
     for (int i = 0; i < 16; i++) m->envmap_to_world[i] = getd(b, 256 + 8 * i);
     memcpy(m->envmap, b + 384, WL_WLT_PATH_MAX);
     m->envmap[WL_WLT_PATH_MAX - 1] = 0;
+    m->film_width = get32(b, HDR_FILM_AT);
+    m->film_height = get32(b, HDR_FILM_AT + 4);
+    for (int c = 0; c < 3; c++) m->constant_rgb[c] = getf(b, HDR_CONSTANT_AT + 4 * c);
+    m->constant = get32(b, HDR_CONSTANT_AT + 12);
+    m->principal_offset[0] = getd(b, HDR_OFFSET_AT);
+    m->principal_offset[1] = getd(b, HDR_OFFSET_AT + 8);
 }
 
 static uint64_t meta_pixels(const wl_wlt_meta *m) { return (uint64_t)m->width * m->height; }
@@ -311,6 +328,26 @@ static wl_result check_meta(const wl_wlt_meta *m, wl_wlt_error *err)
                     WL_WLT_MAX_DENSE_DIVISOR);
     if (!(m->threshold >= 0.0f && m->threshold < 1.0f))
         return fail(err, WL_ERROR_BAD_DATA, "threshold %g is not in [0, 1)", (double)m->threshold);
+    if (m->mode == WL_TRANSPORT_IMAGE && (m->film_width || m->film_height))
+        return fail(err, WL_ERROR_BAD_DATA, "image mode with a film size %u x %u (must be 0)",
+                    m->film_width, m->film_height);
+    if ((m->film_width == 0) != (m->film_height == 0) ||
+        (uint64_t)m->film_width * m->film_height > UINT32_MAX)
+        return fail(err, WL_ERROR_BAD_DATA, "film size %u x %u is half empty or over 2^32 pixels",
+                    m->film_width, m->film_height);
+    if (m->constant > 1)
+        return fail(err, WL_ERROR_BAD_DATA, "constant-environment flag %u is neither 0 nor 1",
+                    m->constant);
+    for (int c = 0; c < 3; c++) {
+        float v = m->constant_rgb[c];
+        uint32_t bits;
+        memcpy(&bits, &v, 4);
+        if (m->constant ? !(v >= 0.0f && v <= 3.4028234663852886e38f) : bits != 0)
+            return fail(err, WL_ERROR_BAD_DATA, "constant radiance %g is %s", (double)v,
+                        m->constant ? "negative or not finite" : "set without its flag");
+    }
+    if (!isfinite(m->principal_offset[0]) || !isfinite(m->principal_offset[1]))
+        return fail(err, WL_ERROR_BAD_DATA, "principal point offset is not finite");
     return WL_OK;
 }
 
@@ -371,7 +408,7 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
     if ((uint64_t)v->tiles != (v->rows + m->tile_rows - 1) / m->tile_rows)
         return fail(err, WL_ERROR_BAD_DATA, "tile count %u does not match %llu rows in tiles of %u",
                     v->tiles, (unsigned long long)v->rows, m->tile_rows);
-    for (size_t i = SEC_TABLE_AT + 24 * WL_WLT_SECTIONS; i < HDR_CRC_AT; i++)
+    for (size_t i = HDR_RESERVED_AT; i < HDR_CRC_AT; i++)
         if (data[i]) return fail(err, WL_ERROR_BAD_DATA, "reserved header bytes are not zero");
 
     const uint64_t expect[WL_WLT_SECTIONS] = {v->rows * ROW_BYTES, v->pixels * PIXEL_BYTES, N * 4,

@@ -58,6 +58,12 @@ typedef struct wl_wlt_meta {
     double camera_to_world[16], fov_x, near_clip, far_clip;
     double envmap_scale, envmap_to_world[16];
     char envmap[WL_WLT_PATH_MAX]; /* NUL-terminated */
+    /* Header bytes 760..799; files of earlier builds hold zeros there, which stay valid. */
+    uint32_t film_width, film_height; /* vertex mode: the scene's film (0 x 0: not recorded);
+                                         image mode: 0 (width and height are the film) */
+    float constant_rgb[3];  /* the scene's constant environment (no emitter: 0), if constant */
+    uint32_t constant;      /* 1: the environment is constant_rgb; 0: the envmap, or none recorded */
+    double principal_offset[2]; /* the camera's principal point offset, fractions of the film */
 } wl_wlt_meta;
 
 typedef struct wl_wlt_row_info {
@@ -155,6 +161,9 @@ size_t wl_wlt_encode_row(const float *coef, size_t N, float threshold, uint32_t 
  * matched columns' descriptors; the tiles' column lists (an upper bound: the merge reads parts);
  * row factors read and row sums written by the product. */
 void wl_transport_streamed(wl_transport t, uint64_t *payload, uint64_t *lists, uint64_t *rows);
+/* The context a transport was loaded on and its header (lib/relight.c); NULL for NULL. */
+wl_context wl_transport_context(wl_transport t);
+const wl_wlt_meta *wl_transport_meta(wl_transport t);
 
 uint32_t wl_crc32(uint32_t crc, const void *data, size_t bytes); /* zlib's CRC-32 */
 uint16_t wl_half_from_float(float f); /* round to nearest even, like vstore_half_rte */

@@ -2,6 +2,9 @@
 # references, `relight approx --basis` on the procedural-sky fixture of cubemap.cmake, and the
 # error ladder of every basis on that fixture and on the real HDRIs.
 wl_add_test(test_sh SOURCES test_sh.c LABELS sh baselines TIMEOUT 600)
+# The SH and linear-wavelet baselines on a transport (lib/sh_transport.c, WL_SELECT_LINEAR): the
+# projection, the ".sh" journal and loader, wl_relight_sh and linear selection, on synthetic rows.
+wl_add_internal_test(test_sh_transport SOURCES test_sh_transport.c LABELS sh baselines TIMEOUT 600)
 
 set(_env ${WL_ENV_FIXTURE_DIR}/env-neg.exr)
 set(_sh_tests "")

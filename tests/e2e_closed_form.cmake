@@ -5,8 +5,8 @@
 #  2. albedo 0.5 under radiance 2, the camera moved over the plane's edge (-D ox=10): the plane
 #     half is 0.5 x 2 = 1 and the background half is the environment, 2 (within 1e-3);
 #  3. tests/e2e/closed_box.xml (camera inside a closed cube) under the sun HDRI: black.
-# render needs an image for a constant environment (the .wlt of a `constant` emitter names no
-# envmap): exr_compare write-const makes one.
+# render lights with --env images made by exr_compare write-const (a .wlt of a `constant` emitter
+# also records its radiance, so render works without --env: tests/vertex.cmake checks that).
 include(${CMAKE_CURRENT_LIST_DIR}/e2e_common.cmake)
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})

@@ -1,8 +1,9 @@
 # render --terms all against the brute-force reference (same scene, cube, S, envmap with its
 # to_world rotation and scale 0.7): the stored transport times the full lighting must give the
 # reference image up to the thresholding (0.0015 per row), half quantization (~2^-11 per entry)
-# and, for S > 1, the precompute's one-sub-cell-per-sample estimate (PRECOMPUTE.md: at
-# silhouettes and shadow edges it differs from the reference's every-sub-cell-per-sample sum).
+# and, for S > 1, the precompute's one-sub-cell-per-sample estimate at fully covered pixels
+# (PRECOMPUTE.md: where V or f change across the footprint, at shadow edges and highlights, it
+# differs from the reference's every-sub-cell-per-sample sum; edge pixels take every sub-cell).
 # S (1 or 2), ENV (optional: --env image, to check that it keeps the scene's transform).
 include(${CMAKE_CURRENT_LIST_DIR}/e2e_common.cmake)
 file(REMOVE_RECURSE ${WORK})
@@ -18,8 +19,8 @@ if(S EQUAL 1)
   # measured 8.8e-5 (1.3e-5 for the means); 7.0e-5 of it is the half quantization (threshold 0)
   e2e_diff(d all.exr ref.exr --max-rel-l2 1e-3 --max-mean-rel 2e-4)
 else()
-  # measured 2.7e-3 (6e-5 for the means), the same with threshold 0: all of it is the
-  # sub-cell sampling at edges
+  # measured 2.3e-3 (1.8e-4 for the means), the same with threshold 0: all of it is the
+  # sub-cell sampling at shadow edges and highlights of fully covered pixels
   e2e_diff(d all.exr ref.exr --max-rel-l2 8e-3 --max-mean-rel 1e-3)
 endif()
 if(ENV)

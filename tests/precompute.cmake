@@ -4,11 +4,23 @@ wl_add_test(test_precompute SOURCES test_precompute.c ${PROJECT_SOURCE_DIR}/lib/
   LABELS precompute e2e TIMEOUT 600)
 target_include_directories(test_precompute PRIVATE ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(test_precompute PRIVATE Threads::Threads)
+# The SH baseline through the precompute: the ".sh" companion, its resume, and wl_relight_sh end
+# to end against closed forms and the wavelet product (lib/sh_transport.c).
+wl_add_test(test_sh_precompute SOURCES test_sh_precompute.c LABELS precompute baselines e2e
+  TIMEOUT 600)
 
 set(_e2e @SRC@/tests/e2e)
 wl_add_cli_test(cli_precompute_plane LABELS precompute e2e
   COMMAND precompute ${_e2e}/plane.xml -o p.wlt --cube 8 --samples 2 -D res=4
   EXPECT_OUT "16 rows \\(0 resumed\\).*occlusion rays/s")
+wl_add_cli_test(cli_precompute_sh LABELS precompute baselines e2e
+  COMMAND precompute ${_e2e}/plane.xml -o p.wlt --cube 8 -D res=4 --sh 9
+  EXPECT_OUT "16 rows \\(0 resumed\\).* \\+ p.wlt.sh \\(9 SH terms per row\\)" EXPECT_FILES p.wlt p.wlt.sh)
+wl_add_cli_test(cli_precompute_sh_not_square LABELS precompute baselines e2e
+  COMMAND precompute ${_e2e}/plane.xml -o x.wlt --sh 10 EXPECT_RC 2
+  EXPECT_ERR "--sh wants K = L.2, a perfect square from 1 to 1024 .got .10..")
+wl_add_cli_test(cli_precompute_sh_too_many LABELS precompute baselines e2e
+  COMMAND precompute ${_e2e}/plane.xml -o x.wlt --sh 1089 EXPECT_RC 2 EXPECT_ERR "perfect square from 1 to 1024")
 wl_add_cli_test(cli_precompute_vertex LABELS precompute e2e
   COMMAND precompute ${_e2e}/plane.xml -o v.wlt --cube 4 --mode vertex EXPECT_OUT "4 rows")
 wl_add_cli_test(cli_precompute_bench_rays LABELS precompute e2e

@@ -261,6 +261,33 @@ static void test_writes(wl_context ctx)
     CHECK(leftovers == 0);
 }
 
+// wl_image_read: any shape (not only 2:1), EXR bit for bit, a 1-channel file as grey RGB; refusals.
+static void test_image_read(wl_context ctx)
+{
+    const unsigned w = 7, h = 5;
+    std::vector<float> img = random_image(w, h, 11, 100.0f);
+    img[4] = -2.5f; // kept as is: no negative clamping here
+    std::string p = path("read.exr");
+    CHECK_OK(ctx, wl_image_write(ctx, p.c_str(), img.data(), w, h, 0.0f));
+    float *rgb = nullptr;
+    unsigned rw = 0, rh = 0;
+    CHECK_OK(ctx, wl_image_read(ctx, p.c_str(), &rgb, &rw, &rh));
+    CHECK(rw == w && rh == h && rgb && std::memcmp(rgb, img.data(), img.size() * sizeof(float)) == 0);
+    wl_image_free(rgb);
+    std::vector<float> grey = {1, 2, 3, 4, 5, 6};
+    std::string g = path("read-grey.exr");
+    write_oiio(g, 3, 2, 1, grey);
+    CHECK_OK(ctx, wl_image_read(ctx, g.c_str(), &rgb, &rw, &rh));
+    CHECK(rw == 3 && rh == 2 && rgb && rgb[3 * 5] == 6 && rgb[3 * 5 + 1] == 6 && rgb[3 * 5 + 2] == 6);
+    wl_image_free(rgb);
+    wl_image_free(nullptr);
+    std::string missing = path("no-such.exr");
+    rgb = (float *)&rw; // must come back NULL
+    CHECK_ERR(ctx, wl_image_read(ctx, missing.c_str(), &rgb, &rw, &rh), WL_ERROR_IO);
+    CHECK(rgb == nullptr && contains(wl_last_error_message(ctx), missing));
+    CHECK_ERR(ctx, wl_image_read(ctx, p.c_str(), nullptr, &rw, &rh), WL_ERROR_INVALID_ARGUMENT);
+}
+
 int main()
 {
     char tmpl[] = "/tmp/wl-image-io-XXXXXX";
@@ -280,6 +307,7 @@ int main()
     test_channels(ctx);
     test_refusals(ctx);
     test_writes(ctx);
+    test_image_read(ctx);
     wl_context_release(ctx);
     if (!wl_test_failures) {
         std::string cmd = "rm -rf '" + dir + "'";

@@ -368,8 +368,11 @@ static void test_silhouette(void)
             CHECK_NEAR(bg[3 * p + ch], rad[ch], 1e-6);
             mine[3 * p + ch] += (float)((1 - cov[p]) * bg[3 * p + ch]);
         }
-    /* Full and empty pixels: the reference exactly. Partial ones average only their hitting
-     * samples' sub-cells (one per texel each), so they match it to the stratification error. */
+    /* Full and empty pixels: the reference exactly; partial ones too, since each of their
+     * samples takes every sub-cell at weight 1 / S^2, as the reference does. What is left is float
+     * rounding: the weights, the rows and the image are float (2^-24 relative each), the
+     * directions float (cos/pi moves by ~1e-7 relative), summed in double over the samples.
+     * Measured 1.1e-7 (S = 4, n = 4); the bound is 8 float ulps. */
     wl_reference_options ro = WL_REFERENCE_OPTIONS_DEFAULT;
     ro.cube = n;
     ro.samples = S;
@@ -382,36 +385,28 @@ static void test_silhouette(void)
         else
             e_partial = fmax(e_partial, d / ref[k]);
     }
+    printf("silhouette: full pixels within %.3g of the reference, partial ones within %.3g "
+           "(relative)\n", e_full, e_partial);
     CHECK(e_full < 2e-6);
-    CHECK(e_partial < 1e-2);
+    CHECK(e_partial < 5e-7);
 
-    /* A partial row is exactly the precompute's rule: sample j uses sub-cell
-     * wl_texel_stratum(t, S, j) of texel t, and the row sums over the samples that hit. */
+    /* A partial row is exactly the precompute's rule: each hitting sample adds every sub-cell of
+     * every texel at weight 1 / S^2 (here all from one point of view: the plane is flat and
+     * unoccluded, so the row is hits / S^2 times the full cosine row). */
     const double up[3] = {0, 1, 0};
-    double worst = 0;
+    double *full = cosine_row(n, S, up), worst = 0;
     for (size_t k = 0; k < c.rows; k++) {
         if (c.info[k].coverage == 1.0f) continue;
         uint32_t p = c.info[k].pixel;
         uint64_t mask = 0;
         if (mf) memcpy(&mask, mf + 256 + 8 * p, 8);
-        for (unsigned f = 0; f < 6; f++)
-            for (unsigned tj = 0; tj < n; tj++)
-                for (unsigned ti = 0; ti < n; ti++) {
-                    uint32_t t = (f * n + tj) * n + ti;
-                    double want = 0;
-                    for (unsigned j = 0; j < S * S; j++) {
-                        if (mask >> j & 1) continue;
-                        unsigned q = wl_texel_stratum(t, S, j);
-                        unsigned si = ti * S + q % S, sj = tj * S + q / S;
-                        double d[3];
-                        wl_cube_texel_dir(n * S, f, si, sj, 0.5, 0.5, d);
-                        double cs = d[0] * up[0] + d[1] * up[1] + d[2] * up[2];
-                        if (cs > 0) want += cs / PI * wl_cube_texel_solid_angle(n * S, si, sj);
-                    }
-                    worst = fmax(worst, fabs(c.texels[k * N + t] - want));
-                }
+        unsigned hits = 0;
+        for (unsigned j = 0; j < S * S; j++) hits += !(mask >> j & 1);
+        for (size_t t = 0; t < N; t++)
+            worst = fmax(worst, fabs(c.texels[k * N + t] - (double)hits / (S * S) * full[t]));
     }
     CHECK(worst < 1e-7);
+    free(full);
     wl_environment_release(env);
     free(mf);
     capture_free(&c);
@@ -467,7 +462,8 @@ static int stop_progress(void *user, uint64_t done, uint64_t total)
     return done >= ((stopper *)user)->stop_at;
 }
 
-static void test_resume(void)
+/* S = 2 as well: its silhouette pixels take every sub-cell per sample. */
+static void test_resume(unsigned S)
 {
     wl_define defs[] = {{"res", "16"}, {"size", "1.2"}};
     wl_scene s = load("plane.xml", defs, 2);
@@ -476,7 +472,7 @@ static void test_resume(void)
     tmp_path(b, sizeof b, "resumed.wlt");
     snprintf(part, sizeof part, "%s.partial", b);
     remove(b);
-    wl_precompute_options o = opts(WL_TRANSPORT_IMAGE, 8, 1, NULL);
+    wl_precompute_options o = opts(WL_TRANSPORT_IMAGE, 8, S, NULL);
     o.chunk_rows = 32;
     wl_precompute_stats st = {sizeof st, 0, 0, 0, 0, 0, 0, 0, 0};
     CHECK_OK(ctx, wl_precompute(s, a, &o, &st));
@@ -491,7 +487,7 @@ static void test_resume(void)
     CHECK(!file_exists(b) && file_exists(part));
 
     capture c;
-    wl_precompute_options o2 = opts(WL_TRANSPORT_IMAGE, 8, 1, &c);
+    wl_precompute_options o2 = opts(WL_TRANSPORT_IMAGE, 8, S, &c);
     o2.chunk_rows = 32;
     o2.resume = 1;
     o2.threads = 1; /* a different thread count must not change a byte */
@@ -656,7 +652,8 @@ int main(void)
     test_closed_box();
     test_silhouette();
     test_vertex_mode();
-    test_resume();
+    test_resume(1);
+    test_resume(2);
     test_rotated_environment();
     test_errors();
     test_memory_bound();

@@ -341,7 +341,7 @@ static void test_errors(void)
               WL_ERROR_INVALID_ARGUMENT);
     CHECK_ERR(ctx, wl_light_select(ctx, env, 3, WL_SELECT_MAGNITUDE, NULL, NULL),
               WL_ERROR_INVALID_ARGUMENT);
-    CHECK_ERR(ctx, wl_light_select(ctx, env, 3, (wl_select_scheme)3, NULL, &s),
+    CHECK_ERR(ctx, wl_light_select(ctx, env, 3, (wl_select_scheme)(WL_SELECT_LINEAR + 1), NULL, &s),
               WL_ERROR_INVALID_ARGUMENT);
     CHECK_ERR(ctx, wl_light_select(ctx, env, 3, WL_SELECT_TRANSPORT, NULL, &s),
               WL_ERROR_INVALID_ARGUMENT);

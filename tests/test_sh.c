@@ -484,10 +484,38 @@ static void test_errors(void)
     CHECK_ERR(ctx, wl_light_select_linear(ctx, NULL, 4, &s), WL_ERROR_INVALID_ARGUMENT);
 }
 
+/* Directions far from unit length: the same values as the unit vector, where a naive length
+ * would underflow (1e-200^2 = 0) or overflow (1e200^2 = inf); zero and non-finite refused. */
+static void test_extreme_lengths(void)
+{
+    const unsigned L = 6;
+    double unit[36], got[36];
+    const double base[3] = {0.48, -0.6, 0.64}; /* unit length */
+    CHECK(wl_sh_eval(L, base, unit) == WL_OK);
+    const double scales[] = {1e-200, 1e-300, 1e200, 1e307}; /* normal doubles: exact directions */
+    for (size_t s = 0; s < sizeof scales / sizeof scales[0]; s++) {
+        double d[3] = {base[0] * scales[s], base[1] * scales[s], base[2] * scales[s]};
+        CHECK(wl_sh_eval(L, d, got) == WL_OK);
+        for (unsigned i = 0; i < L * L; i++) CHECK(fabs(got[i] - unit[i]) <= 1e-14);
+    }
+    const double zero[3] = {0, 0, 0}, nan3[3] = {NAN, 1, 0}, inf3[3] = {INFINITY, 0, 0};
+    CHECK(wl_sh_eval(L, zero, got) == WL_ERROR_INVALID_ARGUMENT);
+    CHECK(wl_sh_eval(L, nan3, got) == WL_ERROR_INVALID_ARGUMENT);
+    CHECK(wl_sh_eval(L, inf3, got) == WL_ERROR_INVALID_ARGUMENT);
+    /* The receiver importance normalises its normal the same way. */
+    const unsigned n = 4;
+    float w1[6 * 4 * 4], w2[6 * 4 * 4];
+    const double tiny[3] = {base[0] * 1e-200, base[1] * 1e-200, base[2] * 1e-200};
+    CHECK(wl_receiver_importance(ctx, n, base, w1) == WL_OK);
+    CHECK(wl_receiver_importance(ctx, n, tiny, w2) == WL_OK);
+    for (unsigned i = 0; i < 6 * n * n; i++) CHECK(fabsf(w1[i] - w2[i]) <= 1e-6f * (w1[i] + 1e-30f));
+}
+
 int main(void)
 {
     ctx = wl_test_context();
     test_closed_forms();
+    test_extreme_lengths();
     test_addition_and_stability();
     test_orthonormality();
     test_projection(16, 10);

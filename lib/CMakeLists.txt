@@ -3,6 +3,7 @@
 add_library(wavelight SHARED
   context.c
   buffer.c
+  mapped_file.c
   diag.c
   cubemap.c
   envmap.c

@@ -128,25 +128,9 @@ wl_result wl_transport_load(wl_context ctx, const char *path, wl_transport *out)
     *out = NULL;
     if (!ctx) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "%s: ctx is NULL", fn);
     if (!path) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: path is NULL", fn);
-    int fd = open(path, O_RDONLY);
-    if (fd < 0) return wl_fail(ctx, WL_ERROR_IO, "cannot open %s: %s", path, strerror(errno));
-    struct stat st;
-    if (fstat(fd, &st) || !S_ISREG(st.st_mode)) {
-        close(fd);
-        return wl_fail(ctx, WL_ERROR_IO, "%s is not a regular file", path);
-    }
-    size_t size = (size_t)st.st_size;
-    static const uint8_t empty[1];
-    const uint8_t *data = empty;
-    if (size) {
-        void *m = mmap(NULL, size, PROT_READ, MAP_PRIVATE, fd, 0);
-        if (m == MAP_FAILED) {
-            close(fd);
-            return wl_fail(ctx, WL_ERROR_IO, "cannot map %s: %s", path, strerror(errno));
-        }
-        data = m;
-    }
-    close(fd);
+    const uint8_t *data;
+    size_t size;
+    WL_CHECK(wl_file_map(ctx, path, &data, &size));
     wl_wlt_view v;
     wl_wlt_error e = {0, ""};
     wl_result r = wl_wlt_parse(data, size, &v, &e);
@@ -190,7 +174,7 @@ wl_result wl_transport_load(wl_context ctx, const char *path, wl_transport *out)
     memcpy(t->importance, v.importance_data, N * sizeof *t->importance);
     r = upload(t, &v, path);
 done:
-    if (size) munmap((void *)data, size);
+    wl_file_unmap(data, size);
     if (r != WL_OK) {
         wl_transport_release(t);
         return r;

@@ -16,6 +16,7 @@
 
 #include "sh.h"
 #include "sh_transport.h"
+#include "bytes.h"
 #include "wlt.h"
 
 #define JREC_MAGIC "WSHC"
@@ -24,20 +25,6 @@
 
 /* ---- Layout ------------------------------------------------------------------------------ */
 
-static void put32(uint8_t *b, size_t at, uint32_t v) { memcpy(b + at, &v, 4); }
-static void put64(uint8_t *b, size_t at, uint64_t v) { memcpy(b + at, &v, 8); }
-static uint32_t get32(const uint8_t *b, size_t at)
-{
-    uint32_t v;
-    memcpy(&v, b + at, 4);
-    return v;
-}
-static uint64_t get64(const uint8_t *b, size_t at)
-{
-    uint64_t v;
-    memcpy(&v, b + at, 8);
-    return v;
-}
 
 static uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
 
@@ -50,19 +37,19 @@ void wl_sht_header_encode(uint8_t *h, const char *magic, const wl_sht_meta *m, u
 {
     memset(h, 0, WL_SHT_HEADER_BYTES);
     memcpy(h, magic, 8);
-    put32(h, 8, WL_SHT_VERSION);
-    put32(h, 12, WL_SHT_HEADER_BYTES);
-    put32(h, 16, m->K);
-    put32(h, 20, m->n);
-    put32(h, 24, m->mode);
-    put32(h, 28, m->width);
-    put32(h, 32, m->height);
-    put32(h, 36, m->chunk_rows);
-    put64(h, 40, m->rows);
-    put64(h, 48, m->job_hash);
-    put32(h, WL_SHT_CRC_ALBEDO_AT, crc_albedo);
-    put32(h, WL_SHT_CRC_COEF_AT, crc_coef);
-    put32(h, WL_SHT_HEADER_CRC_AT, wl_crc32(0, h, WL_SHT_HEADER_CRC_AT));
+    wl_put32(h, 8, WL_SHT_VERSION);
+    wl_put32(h, 12, WL_SHT_HEADER_BYTES);
+    wl_put32(h, 16, m->K);
+    wl_put32(h, 20, m->n);
+    wl_put32(h, 24, m->mode);
+    wl_put32(h, 28, m->width);
+    wl_put32(h, 32, m->height);
+    wl_put32(h, 36, m->chunk_rows);
+    wl_put64(h, 40, m->rows);
+    wl_put64(h, 48, m->job_hash);
+    wl_put32(h, WL_SHT_CRC_ALBEDO_AT, crc_albedo);
+    wl_put32(h, WL_SHT_CRC_COEF_AT, crc_coef);
+    wl_put32(h, WL_SHT_HEADER_CRC_AT, wl_crc32(0, h, WL_SHT_HEADER_CRC_AT));
 }
 
 static int is_square_terms(uint32_t K)
@@ -87,14 +74,14 @@ static const char *meta_problem(const wl_sht_meta *m)
 
 static void header_decode(const uint8_t *h, wl_sht_meta *m)
 {
-    m->K = get32(h, 16);
-    m->n = get32(h, 20);
-    m->mode = get32(h, 24);
-    m->width = get32(h, 28);
-    m->height = get32(h, 32);
-    m->chunk_rows = get32(h, 36);
-    m->rows = get64(h, 40);
-    m->job_hash = get64(h, 48);
+    m->K = wl_get32(h, 16);
+    m->n = wl_get32(h, 20);
+    m->mode = wl_get32(h, 24);
+    m->width = wl_get32(h, 28);
+    m->height = wl_get32(h, 32);
+    m->chunk_rows = wl_get32(h, 36);
+    m->rows = wl_get64(h, 40);
+    m->job_hash = wl_get64(h, 48);
 }
 
 /* ---- Writer ----------------------------------------------------------------------------- */
@@ -179,13 +166,13 @@ static int read_record(wl_sht_writer w, uint64_t *first, uint32_t *rows)
     uint8_t h[JREC_BYTES];
     size_t got = fread(h, 1, sizeof h, w->f);
     if (got == 0 && feof(w->f)) return 0;
-    if (got != sizeof h || memcmp(h, JREC_MAGIC, 4) || wl_crc32(0, h, 20) != get32(h, 20)) return -1;
-    *rows = get32(h, 4);
-    *first = get64(h, 8);
+    if (got != sizeof h || memcmp(h, JREC_MAGIC, 4) || wl_crc32(0, h, 20) != wl_get32(h, 20)) return -1;
+    *rows = wl_get32(h, 4);
+    *first = wl_get64(h, 8);
     if (*rows == 0 || *rows > w->meta.chunk_rows || *first + *rows > w->meta.rows) return -1;
     size_t bytes = (size_t)*rows * (3 + w->meta.K) * sizeof(float);
     if (fread(w->payload, 1, bytes, w->f) != bytes) return -1;
-    if (wl_crc32(0, w->payload, bytes) != get32(h, 16)) return -1;
+    if (wl_crc32(0, w->payload, bytes) != wl_get32(h, 16)) return -1;
     return 1;
 }
 
@@ -324,10 +311,10 @@ wl_result wl_sht_writer_add(wl_sht_writer w, uint64_t first_row, size_t rows, co
     size_t bytes = rows * (3 + K) * sizeof(float);
     uint8_t h[JREC_BYTES];
     memcpy(h, JREC_MAGIC, 4);
-    put32(h, 4, (uint32_t)rows);
-    put64(h, 8, first_row);
-    put32(h, 16, wl_crc32(0, w->payload, bytes));
-    put32(h, 20, wl_crc32(0, h, 20));
+    wl_put32(h, 4, (uint32_t)rows);
+    wl_put64(h, 8, first_row);
+    wl_put32(h, 16, wl_crc32(0, w->payload, bytes));
+    wl_put32(h, 20, wl_crc32(0, h, 20));
     if (fwrite(h, 1, sizeof h, w->f) != sizeof h || fwrite(w->payload, 1, bytes, w->f) != bytes ||
         fflush(w->f))
         return jfail_io(w, "append to");
@@ -468,14 +455,14 @@ static wl_result parse(wl_context ctx, const char *path, const uint8_t *d, size_
                        "the precompute)", path);
     if (memcmp(d, WL_SHT_MAGIC, 8))
         return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s is not an SH transport file (bad magic)", path);
-    uint32_t version = get32(d, 8);
+    uint32_t version = wl_get32(d, 8);
     if (version > WL_SHT_VERSION)
         return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "%s: format version %u; this library reads version %u",
                        path, version, WL_SHT_VERSION);
-    if (version != WL_SHT_VERSION || get32(d, 12) != WL_SHT_HEADER_BYTES)
+    if (version != WL_SHT_VERSION || wl_get32(d, 12) != WL_SHT_HEADER_BYTES)
         return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: bad version %u or header size %u", path, version,
-                       get32(d, 12));
-    if (wl_crc32(0, d, WL_SHT_HEADER_CRC_AT) != get32(d, WL_SHT_HEADER_CRC_AT))
+                       wl_get32(d, 12));
+    if (wl_crc32(0, d, WL_SHT_HEADER_CRC_AT) != wl_get32(d, WL_SHT_HEADER_CRC_AT))
         return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: header checksum mismatch (corrupted)", path);
     header_decode(d, m);
     const char *bad = meta_problem(m);
@@ -488,9 +475,9 @@ static wl_result parse(wl_context ctx, const char *path, const uint8_t *d, size_
                        "%s: %zu bytes, but %llu rows x %u terms make %llu (truncated or extended)",
                        path, size, (unsigned long long)m->rows, m->K, (unsigned long long)want);
     uint64_t a0 = wl_sht_albedo_at(), c0 = wl_sht_coef_at(m->rows);
-    if (wl_crc32(0, d + a0, (size_t)(12 * m->rows)) != get32(d, WL_SHT_CRC_ALBEDO_AT))
+    if (wl_crc32(0, d + a0, (size_t)(12 * m->rows)) != wl_get32(d, WL_SHT_CRC_ALBEDO_AT))
         return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: section albedo: checksum mismatch (corrupted)", path);
-    if (wl_crc32(0, d + c0, (size_t)(4 * m->rows * m->K)) != get32(d, WL_SHT_CRC_COEF_AT))
+    if (wl_crc32(0, d + c0, (size_t)(4 * m->rows * m->K)) != wl_get32(d, WL_SHT_CRC_COEF_AT))
         return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: section coefficients: checksum mismatch (corrupted)",
                        path);
     for (uint64_t i = a0 + 12 * m->rows; i < c0; i++)
@@ -528,9 +515,9 @@ static wl_result check_sibling(wl_context ctx, const char *path, const wl_sht_me
     uint8_t h[WL_WLT_HEADER_BYTES];
     size_t got = fread(h, 1, sizeof h, f);
     fclose(f);
-    if (got != sizeof h || memcmp(h, "WLT1", 4) || wl_crc32(0, h, 1020) != get32(h, 1020)) return WL_OK;
-    uint64_t rows = get64(h, 56), job = get64(h, 80);
-    uint32_t n = get32(h, 16);
+    if (got != sizeof h || memcmp(h, "WLT1", 4) || wl_crc32(0, h, 1020) != wl_get32(h, 1020)) return WL_OK;
+    uint64_t rows = wl_get64(h, 56), job = wl_get64(h, 80);
+    uint32_t n = wl_get32(h, 16);
     if (rows == m->rows && job == m->job_hash && n == m->n) return WL_OK;
     return wl_fail(ctx, WL_ERROR_BAD_DATA,
                    "%s does not belong to %s: it was projected from job %016llx (%llu rows, cube %u), "
@@ -576,25 +563,9 @@ wl_result wl_sh_transport_load(wl_context ctx, const char *path, wl_sh_transport
     *out = NULL;
     if (!ctx) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "%s: ctx is NULL", fn);
     if (!path) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: path is NULL", fn);
-    int fd = open(path, O_RDONLY);
-    if (fd < 0) return wl_fail(ctx, WL_ERROR_IO, "cannot open %s: %s", path, strerror(errno));
-    struct stat st;
-    if (fstat(fd, &st) || !S_ISREG(st.st_mode)) {
-        close(fd);
-        return wl_fail(ctx, WL_ERROR_IO, "%s is not a regular file", path);
-    }
-    size_t size = (size_t)st.st_size;
-    static const uint8_t empty[1];
-    const uint8_t *d = empty;
-    if (size) {
-        void *mp = mmap(NULL, size, PROT_READ, MAP_PRIVATE, fd, 0);
-        if (mp == MAP_FAILED) {
-            close(fd);
-            return wl_fail(ctx, WL_ERROR_IO, "cannot map %s: %s", path, strerror(errno));
-        }
-        d = mp;
-    }
-    close(fd);
+    const uint8_t *d;
+    size_t size;
+    WL_CHECK(wl_file_map(ctx, path, &d, &size));
     wl_sht_meta m;
     wl_sh_transport s = NULL;
     wl_result r = parse(ctx, path, d, size, &m);
@@ -611,7 +582,7 @@ wl_result wl_sh_transport_load(wl_context ctx, const char *path, wl_sh_transport
         if (!s->path || !s->light_host) r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
     }
     if (r == WL_OK) r = upload(s, d);
-    if (size) munmap((void *)d, size);
+    wl_file_unmap(d, size);
     if (r != WL_OK) {
         wl_sh_transport_release(s);
         return r;

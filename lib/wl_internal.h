@@ -93,6 +93,11 @@ wl_result wl_mem_write(wl_context ctx, cl_mem m, size_t offset, size_t bytes, co
 wl_result wl_mem_read(wl_context ctx, cl_mem m, size_t offset, size_t bytes, void *dst);
 void wl_mem_free(cl_mem m);
 
+/* The whole file at path mapped read-only (lib/mapped_file.c): *data stays valid until
+ * wl_file_unmap(*data, *size); an empty file gives size 0. Errors name the file. */
+wl_result wl_file_map(wl_context ctx, const char *path, const uint8_t **data, size_t *size);
+void wl_file_unmap(const uint8_t *data, size_t size);
+
 /* ---- Haar on device memory (lib/haar.c) ---- */
 /* Forward Haar of `count` signals of 6 n^2 floats. Element e of signal s is read at
  * in[s * in_signal_stride + e * in_elem_stride] (in floats), so interleaved RGB cubemaps are read

@@ -2,6 +2,7 @@
  * journal with resume, the conversion of a journal into the tiled file, and the parser that
  * validates every byte the relight kernel trusts. No OpenCL and no context: it is fuzzed alone. */
 #define _POSIX_C_SOURCE 200809L
+#include "bytes.h"
 #include "wlt.h"
 
 #include <errno.h>
@@ -196,34 +197,6 @@ const char *wl_wlt_section_name(unsigned s)
 
 /* ---- Header serialisation ------------------------------------------------------------------ */
 
-static void put32(uint8_t *b, size_t at, uint32_t v) { memcpy(b + at, &v, 4); }
-static void put64(uint8_t *b, size_t at, uint64_t v) { memcpy(b + at, &v, 8); }
-static void putf(uint8_t *b, size_t at, float v) { memcpy(b + at, &v, 4); }
-static void putd(uint8_t *b, size_t at, double v) { memcpy(b + at, &v, 8); }
-static uint32_t get32(const uint8_t *b, size_t at)
-{
-    uint32_t v;
-    memcpy(&v, b + at, 4);
-    return v;
-}
-static uint64_t get64(const uint8_t *b, size_t at)
-{
-    uint64_t v;
-    memcpy(&v, b + at, 8);
-    return v;
-}
-static float getf(const uint8_t *b, size_t at)
-{
-    float v;
-    memcpy(&v, b + at, 4);
-    return v;
-}
-static double getd(const uint8_t *b, size_t at)
-{
-    double v;
-    memcpy(&v, b + at, 8);
-    return v;
-}
 
 typedef struct layout {
     uint32_t tiles, index_bytes;
@@ -237,71 +210,71 @@ static void header_encode(uint8_t *b, const char magic[4], const wl_wlt_meta *m,
 {
     memset(b, 0, WL_WLT_HEADER_BYTES);
     memcpy(b, magic, 4);
-    put32(b, 4, WL_WLT_VERSION);
-    put32(b, 8, WL_WLT_HEADER_BYTES);
-    put32(b, 12, m->mode);
-    put32(b, 16, m->n);
-    put32(b, 20, m->width);
-    put32(b, 24, m->height);
-    put32(b, 28, m->tile_rows);
-    put32(b, 32, l->tiles);
-    put32(b, 36, WL_WLT_QUANT_HALF);
-    put32(b, 40, wl_wlt_index_bytes(m->n));
-    putf(b, 44, m->threshold);
-    put64(b, 48, l->pixels);
-    put64(b, 56, l->rows);
-    put64(b, 64, l->nnz);
-    put64(b, 72, l->columns);
-    put64(b, 80, m->job_hash);
-    put32(b, 88, m->chunk_rows);
-    put32(b, 92, m->dense_divisor);
-    for (int i = 0; i < 16; i++) putd(b, 96 + 8 * i, m->camera_to_world[i]);
-    putd(b, 224, m->fov_x);
-    putd(b, 232, m->near_clip);
-    putd(b, 240, m->far_clip);
-    putd(b, 248, m->envmap_scale);
-    for (int i = 0; i < 16; i++) putd(b, 256 + 8 * i, m->envmap_to_world[i]);
+    wl_put32(b, 4, WL_WLT_VERSION);
+    wl_put32(b, 8, WL_WLT_HEADER_BYTES);
+    wl_put32(b, 12, m->mode);
+    wl_put32(b, 16, m->n);
+    wl_put32(b, 20, m->width);
+    wl_put32(b, 24, m->height);
+    wl_put32(b, 28, m->tile_rows);
+    wl_put32(b, 32, l->tiles);
+    wl_put32(b, 36, WL_WLT_QUANT_HALF);
+    wl_put32(b, 40, wl_wlt_index_bytes(m->n));
+    wl_putf(b, 44, m->threshold);
+    wl_put64(b, 48, l->pixels);
+    wl_put64(b, 56, l->rows);
+    wl_put64(b, 64, l->nnz);
+    wl_put64(b, 72, l->columns);
+    wl_put64(b, 80, m->job_hash);
+    wl_put32(b, 88, m->chunk_rows);
+    wl_put32(b, 92, m->dense_divisor);
+    for (int i = 0; i < 16; i++) wl_putd(b, 96 + 8 * i, m->camera_to_world[i]);
+    wl_putd(b, 224, m->fov_x);
+    wl_putd(b, 232, m->near_clip);
+    wl_putd(b, 240, m->far_clip);
+    wl_putd(b, 248, m->envmap_scale);
+    for (int i = 0; i < 16; i++) wl_putd(b, 256 + 8 * i, m->envmap_to_world[i]);
     memcpy(b + 384, m->envmap, strnlen(m->envmap, WL_WLT_PATH_MAX - 1));
-    put32(b, HDR_FILM_AT, m->film_width);
-    put32(b, HDR_FILM_AT + 4, m->film_height);
-    for (int c = 0; c < 3; c++) putf(b, HDR_CONSTANT_AT + 4 * c, m->constant_rgb[c]);
-    put32(b, HDR_CONSTANT_AT + 12, m->constant);
-    putd(b, HDR_OFFSET_AT, m->principal_offset[0]);
-    putd(b, HDR_OFFSET_AT + 8, m->principal_offset[1]);
+    wl_put32(b, HDR_FILM_AT, m->film_width);
+    wl_put32(b, HDR_FILM_AT + 4, m->film_height);
+    for (int c = 0; c < 3; c++) wl_putf(b, HDR_CONSTANT_AT + 4 * c, m->constant_rgb[c]);
+    wl_put32(b, HDR_CONSTANT_AT + 12, m->constant);
+    wl_putd(b, HDR_OFFSET_AT, m->principal_offset[0]);
+    wl_putd(b, HDR_OFFSET_AT + 8, m->principal_offset[1]);
     for (unsigned s = 0; s < WL_WLT_SECTIONS; s++) {
-        put64(b, SEC_TABLE_AT + 24 * s, l->off[s]);
-        put64(b, SEC_TABLE_AT + 24 * s + 8, l->bytes[s]);
-        put32(b, SEC_TABLE_AT + 24 * s + 16, l->crc[s]);
+        wl_put64(b, SEC_TABLE_AT + 24 * s, l->off[s]);
+        wl_put64(b, SEC_TABLE_AT + 24 * s + 8, l->bytes[s]);
+        wl_put32(b, SEC_TABLE_AT + 24 * s + 16, l->crc[s]);
     }
-    put32(b, HDR_CRC_AT, wl_crc32(0, b, HDR_CRC_AT));
+    wl_put32(b, HDR_CRC_AT, wl_crc32(0, b, HDR_CRC_AT));
 }
 
 static void header_decode_meta(const uint8_t *b, wl_wlt_meta *m)
 {
     memset(m, 0, sizeof *m);
-    m->mode = get32(b, 12);
-    m->n = get32(b, 16);
-    m->width = get32(b, 20);
-    m->height = get32(b, 24);
-    m->tile_rows = get32(b, 28);
-    m->threshold = getf(b, 44);
-    m->job_hash = get64(b, 80);
-    m->chunk_rows = get32(b, 88);
-    m->dense_divisor = get32(b, 92);
-    for (int i = 0; i < 16; i++) m->camera_to_world[i] = getd(b, 96 + 8 * i);
-    m->fov_x = getd(b, 224);
-    m->near_clip = getd(b, 232);
-    m->far_clip = getd(b, 240);
-    m->envmap_scale = getd(b, 248);
-    for (int i = 0; i < 16; i++) m->envmap_to_world[i] = getd(b, 256 + 8 * i);
+    m->mode = wl_get32(b, 12);
+    m->n = wl_get32(b, 16);
+    m->width = wl_get32(b, 20);
+    m->height = wl_get32(b, 24);
+    m->tile_rows = wl_get32(b, 28);
+    m->threshold = wl_getf(b, 44);
+    m->job_hash = wl_get64(b, 80);
+    m->chunk_rows = wl_get32(b, 88);
+    m->dense_divisor = wl_get32(b, 92);
+    for (int i = 0; i < 16; i++) m->camera_to_world[i] = wl_getd(b, 96 + 8 * i);
+    m->fov_x = wl_getd(b, 224);
+    m->near_clip = wl_getd(b, 232);
+    m->far_clip = wl_getd(b, 240);
+    m->envmap_scale = wl_getd(b, 248);
+    for (int i = 0; i < 16; i++) m->envmap_to_world[i] = wl_getd(b, 256 + 8 * i);
     memcpy(m->envmap, b + 384, WL_WLT_PATH_MAX);
     m->envmap[WL_WLT_PATH_MAX - 1] = 0;
-    m->film_width = get32(b, HDR_FILM_AT);
-    m->film_height = get32(b, HDR_FILM_AT + 4);
-    for (int c = 0; c < 3; c++) m->constant_rgb[c] = getf(b, HDR_CONSTANT_AT + 4 * c);
-    m->constant = get32(b, HDR_CONSTANT_AT + 12);
-    m->principal_offset[0] = getd(b, HDR_OFFSET_AT);
-    m->principal_offset[1] = getd(b, HDR_OFFSET_AT + 8);
+    m->film_width = wl_get32(b, HDR_FILM_AT);
+    m->film_height = wl_get32(b, HDR_FILM_AT + 4);
+    for (int c = 0; c < 3; c++) m->constant_rgb[c] = wl_getf(b, HDR_CONSTANT_AT + 4 * c);
+    m->constant = wl_get32(b, HDR_CONSTANT_AT + 12);
+    m->principal_offset[0] = wl_getd(b, HDR_OFFSET_AT);
+    m->principal_offset[1] = wl_getd(b, HDR_OFFSET_AT + 8);
 }
 
 static uint64_t meta_pixels(const wl_wlt_meta *m) { return (uint64_t)m->width * m->height; }
@@ -369,15 +342,15 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
                     "precompute to finish it)");
     if (memcmp(data, MAGIC_FILE, 4) != 0)
         return fail(err, WL_ERROR_BAD_DATA, "not a wavelight transport file (no WLT1 magic)");
-    v->version = get32(data, 4);
+    v->version = wl_get32(data, 4);
     if (v->version != WL_WLT_VERSION)
         return fail(err, WL_ERROR_UNSUPPORTED,
                     "format version %u; this library reads version %d", v->version, WL_WLT_VERSION);
-    uint32_t crc = get32(data, HDR_CRC_AT);
+    uint32_t crc = wl_get32(data, HDR_CRC_AT);
     if (wl_crc32(0, data, HDR_CRC_AT) != crc)
         return fail(err, WL_ERROR_BAD_DATA, "header checksum mismatch (corrupted header)");
-    if (get32(data, 8) != WL_WLT_HEADER_BYTES)
-        return fail(err, WL_ERROR_BAD_DATA, "header size %u, expected %d", get32(data, 8),
+    if (wl_get32(data, 8) != WL_WLT_HEADER_BYTES)
+        return fail(err, WL_ERROR_BAD_DATA, "header size %u, expected %d", wl_get32(data, 8),
                     WL_WLT_HEADER_BYTES);
     header_decode_meta(data, &v->meta);
     if (data[384 + WL_WLT_PATH_MAX - 1] != 0)
@@ -385,13 +358,13 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
     wl_result r = check_meta(&v->meta, err);
     if (r != WL_OK) return r;
     const wl_wlt_meta *m = &v->meta;
-    v->tiles = get32(data, 32);
-    v->quantization = get32(data, 36);
-    v->index_bytes = get32(data, 40);
-    v->pixels = get64(data, 48);
-    v->rows = get64(data, 56);
-    v->nnz = get64(data, 64);
-    v->columns = get64(data, 72);
+    v->tiles = wl_get32(data, 32);
+    v->quantization = wl_get32(data, 36);
+    v->index_bytes = wl_get32(data, 40);
+    v->pixels = wl_get64(data, 48);
+    v->rows = wl_get64(data, 56);
+    v->nnz = wl_get64(data, 64);
+    v->columns = wl_get64(data, 72);
     const uint64_t N = 6ull * m->n * m->n;
     if (v->quantization != WL_WLT_QUANT_HALF)
         return fail(err, WL_ERROR_UNSUPPORTED, "quantization %u is unknown (1: half x row scale)",
@@ -417,9 +390,9 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
     const uint8_t **ptrs[WL_WLT_SECTIONS] = {&v->rows_data, &v->pixels_data, &v->importance_data,
                                              &v->tiles_data, &v->blocks_data};
     for (unsigned s = 0; s < WL_WLT_SECTIONS; s++) {
-        uint64_t off = get64(data, SEC_TABLE_AT + 24 * s), bytes = get64(data, SEC_TABLE_AT + 24 * s + 8);
+        uint64_t off = wl_get64(data, SEC_TABLE_AT + 24 * s), bytes = wl_get64(data, SEC_TABLE_AT + 24 * s + 8);
         const char *name = wl_wlt_section_name(s);
-        if (get32(data, SEC_TABLE_AT + 24 * s + 20))
+        if (wl_get32(data, SEC_TABLE_AT + 24 * s + 20))
             return fail(err, WL_ERROR_BAD_DATA, "section %s: reserved field is not zero", name);
         if (off % WL_WLT_ALIGN)
             return fail(err, WL_ERROR_BAD_DATA, "section %s: offset %llu is not %d-byte aligned",
@@ -435,7 +408,7 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
         if (s != WL_WLT_SEC_BLOCKS && bytes != expect[s])
             return fail(err, WL_ERROR_BAD_DATA, "section %s: %llu bytes, expected %llu", name,
                         (unsigned long long)bytes, (unsigned long long)expect[s]);
-        if (wl_crc32(0, data + off, (size_t)bytes) != get32(data, SEC_TABLE_AT + 24 * s + 16))
+        if (wl_crc32(0, data + off, (size_t)bytes) != wl_get32(data, SEC_TABLE_AT + 24 * s + 16))
             return fail(err, WL_ERROR_BAD_DATA, "section %s: checksum mismatch (corrupted)", name);
         v->sec_offset[s] = off;
         v->sec_bytes[s] = bytes;
@@ -449,9 +422,9 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
     /* Rows: their pixel, and factors the resolve multiplies by. */
     for (uint64_t i = 0; i < v->rows; i++) {
         const uint8_t *p = v->rows_data + ROW_BYTES * i;
-        uint32_t pix = get32(p, 0);
-        float a0 = getf(p, 4), a1 = getf(p, 8), a2 = getf(p, 12), cov = getf(p, 16),
-              sc = getf(p, 20);
+        uint32_t pix = wl_get32(p, 0);
+        float a0 = wl_getf(p, 4), a1 = wl_getf(p, 8), a2 = wl_getf(p, 12), cov = wl_getf(p, 16),
+              sc = wl_getf(p, 20);
         if (pix >= v->pixels)
             return fail(err, WL_ERROR_BAD_DATA, "row %llu: pixel %u is out of range (%llu pixels)",
                         (unsigned long long)i, pix, (unsigned long long)v->pixels);
@@ -469,8 +442,8 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
      * are disjoint and the resolve reads each row once. */
     uint64_t covered = 0;
     for (uint64_t p = 0; p < v->pixels; p++) {
-        uint32_t first = get32(v->pixels_data, PIXEL_BYTES * p),
-                 count = get32(v->pixels_data, PIXEL_BYTES * p + 4);
+        uint32_t first = wl_get32(v->pixels_data, PIXEL_BYTES * p),
+                 count = wl_get32(v->pixels_data, PIXEL_BYTES * p + 4);
         if (count == 0 && first != 0)
             return fail(err, WL_ERROR_BAD_DATA, "pixel %llu: no rows but first row %u",
                         (unsigned long long)p, first);
@@ -478,16 +451,16 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
             return fail(err, WL_ERROR_BAD_DATA, "pixel %llu: rows %u..%llu are out of range",
                         (unsigned long long)p, first, (unsigned long long)first + count);
         for (uint32_t r2 = first; r2 < first + count; r2++)
-            if (get32(v->rows_data, ROW_BYTES * (uint64_t)r2) != p)
+            if (wl_get32(v->rows_data, ROW_BYTES * (uint64_t)r2) != p)
                 return fail(err, WL_ERROR_BAD_DATA, "pixel %llu: its row %u belongs to pixel %u",
-                            (unsigned long long)p, r2, get32(v->rows_data, ROW_BYTES * (uint64_t)r2));
+                            (unsigned long long)p, r2, wl_get32(v->rows_data, ROW_BYTES * (uint64_t)r2));
         covered += count;
     }
     if (covered != v->rows)
         return fail(err, WL_ERROR_BAD_DATA, "pixel ranges cover %llu rows of %llu",
                     (unsigned long long)covered, (unsigned long long)v->rows);
     for (uint64_t i = 0; i < N; i++)
-        if (!finite_nonneg(getf(v->importance_data, 4 * i)))
+        if (!finite_nonneg(wl_getf(v->importance_data, 4 * i)))
             return fail(err, WL_ERROR_BAD_DATA, "importance %llu is negative or not finite",
                         (unsigned long long)i);
 
@@ -498,8 +471,8 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
     uint64_t at = 0, nnz = 0, cols = 0;
     for (uint32_t t = 0; t < v->tiles; t++) {
         const uint8_t *d = v->tiles_data + TILE_BYTES * (uint64_t)t;
-        uint64_t off = get64(d, 0);
-        uint32_t nc = get32(d, 8), nw = get32(d, 12);
+        uint64_t off = wl_get64(d, 0);
+        uint32_t nc = wl_get32(d, 8), nw = wl_get32(d, 12);
         uint32_t nrows = (uint32_t)((uint64_t)t + 1 < v->tiles ? m->tile_rows
                                                                : v->rows - (uint64_t)t * m->tile_rows);
         const uint32_t slab_words = wl_wlt_slab_halves(nrows) / 2;
@@ -520,8 +493,8 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
         uint32_t prev_col = 0, prev_end = 0;
         for (uint32_t c = 0; c < nc; c++) {
             uint32_t col = v->index_bytes == 2 ? (uint32_t)b[2 * c] | (uint32_t)b[2 * c + 1] << 8
-                                               : get32(b, 4 * (size_t)c);
-            uint32_t word = get32(b, desc_at + 4 * (uint64_t)c), cend = word & ~WL_WLT_DENSE_FLAG;
+                                               : wl_get32(b, 4 * (size_t)c);
+            uint32_t word = wl_get32(b, desc_at + 4 * (uint64_t)c), cend = word & ~WL_WLT_DENSE_FLAG;
             int dense = (word & WL_WLT_DENSE_FLAG) != 0;
             if (col >= N || (c > 0 && col <= prev_col))
                 return fail(err, WL_ERROR_BAD_DATA,
@@ -562,7 +535,7 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
                                 "%u: it must be dense)", t, col, count, nrows, D);
                 int prev_row = -1;
                 for (uint32_t e = prev_end; e < cend; e++) {
-                    uint32_t w = get32(pl, 4 * (uint64_t)e);
+                    uint32_t w = wl_get32(pl, 4 * (uint64_t)e);
                     uint32_t row = w >> 16;
                     uint16_t h = (uint16_t)(w & 0xffffu);
                     if (row >= nrows || (int)row <= prev_row)
@@ -705,10 +678,10 @@ static int read_record(FILE *f, uint64_t N, uint32_t chunk_rows, uint8_t **paylo
     uint8_t h[JREC_BYTES];
     size_t got = fread(h, 1, JREC_BYTES, f);
     if (got == 0 && feof(f)) return 0;
-    if (got != JREC_BYTES || memcmp(h, MAGIC_RECORD, 4) || wl_crc32(0, h, 20) != get32(h, 20))
+    if (got != JREC_BYTES || memcmp(h, MAGIC_RECORD, 4) || wl_crc32(0, h, 20) != wl_get32(h, 20))
         return -1;
-    uint32_t rows = get32(h, 4);
-    uint64_t bytes = get64(h, 8);
+    uint32_t rows = wl_get32(h, 4);
+    uint64_t bytes = wl_get64(h, 8);
     if (rows == 0 || rows > chunk_rows || bytes < payload_bytes(rows, 0, N) ||
         bytes > payload_bytes(rows, (uint64_t)rows * N, N))
         return -1;
@@ -719,9 +692,9 @@ static int read_record(FILE *f, uint64_t N, uint32_t chunk_rows, uint8_t **paylo
         *cap = (size_t)bytes;
     }
     if (fread(*payload, 1, (size_t)bytes, f) != bytes) return -1;
-    if (wl_crc32(0, *payload, (size_t)bytes) != get32(h, 16)) return -1;
+    if (wl_crc32(0, *payload, (size_t)bytes) != wl_get32(h, 16)) return -1;
     uint64_t nnz = 0;
-    for (uint32_t r = 0; r < rows; r++) nnz += get32(*payload, JROW_BYTES * (size_t)r + 24);
+    for (uint32_t r = 0; r < rows; r++) nnz += wl_get32(*payload, JROW_BYTES * (size_t)r + 24);
     if (payload_bytes(rows, nnz, N) != bytes) return -1;
     *rows_out = rows;
     *bytes_out = (size_t)bytes;
@@ -779,9 +752,9 @@ wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int 
                 break;
             }
             for (uint32_t i = 0; i < rows; i++) {
-                uint32_t pix = get32(payload, JROW_BYTES * (size_t)i);
+                uint32_t pix = wl_get32(payload, JROW_BYTES * (size_t)i);
                 if (pix >= j->pixels || note_pixel(j, pix, NULL) != WL_OK) rc = -2;
-                j->nnz += get32(payload, JROW_BYTES * (size_t)i + 24);
+                j->nnz += wl_get32(payload, JROW_BYTES * (size_t)i + 24);
             }
             if (rc == -2) break;
             if (rows < meta.chunk_rows) j->closed_short = 1;
@@ -846,11 +819,11 @@ wl_result wl_wlt_journal_append(wl_wlt_journal *j, const wl_wlt_chunk *c, wl_wlt
             return r;
         }
         uint8_t *q = p + JROW_BYTES * i;
-        put32(q, 0, c->info[i].pixel);
-        for (int k = 0; k < 3; k++) putf(q, 4 + 4 * k, c->info[i].albedo[k]);
-        putf(q, 16, c->info[i].coverage);
-        putf(q, 20, c->scale[i]);
-        put32(q, 24, c->nnz[i]);
+        wl_put32(q, 0, c->info[i].pixel);
+        for (int k = 0; k < 3; k++) wl_putf(q, 4 + 4 * k, c->info[i].albedo[k]);
+        wl_putf(q, 16, c->info[i].coverage);
+        wl_putf(q, 20, c->scale[i]);
+        wl_put32(q, 24, c->nnz[i]);
     }
     size_t at = JROW_BYTES * c->rows;
     if (nnz) { /* all-zero chunks (occluded pixels) come with no arrays at all */
@@ -860,10 +833,10 @@ wl_result wl_wlt_journal_append(wl_wlt_journal *j, const wl_wlt_chunk *c, wl_wlt
     memcpy(p + align_up(at + 6 * nnz, 8), c->importance, 8 * j->N);
     uint8_t h[JREC_BYTES];
     memcpy(h, MAGIC_RECORD, 4);
-    put32(h, 4, (uint32_t)c->rows);
-    put64(h, 8, bytes);
-    put32(h, 16, wl_crc32(0, p, bytes));
-    put32(h, 20, wl_crc32(0, h, 20));
+    wl_put32(h, 4, (uint32_t)c->rows);
+    wl_put64(h, 8, bytes);
+    wl_put32(h, 16, wl_crc32(0, p, bytes));
+    wl_put32(h, 20, wl_crc32(0, h, 20));
     int ok = fwrite(h, 1, sizeof h, j->f) == sizeof h && fwrite(p, 1, bytes, j->f) == bytes &&
              fflush(j->f) == 0;
     free(p);
@@ -1114,14 +1087,14 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
             goto done;
         }
         uint64_t nnz = 0;
-        for (uint32_t i = 0; i < nrows; i++) nnz += get32(payload, JROW_BYTES * (size_t)i + 24);
+        for (uint32_t i = 0; i < nrows; i++) nnz += wl_get32(payload, JROW_BYTES * (size_t)i + 24);
         const uint8_t *idx = payload + JROW_BYTES * (size_t)nrows;
         const uint8_t *val = idx + 4 * nnz;
         const uint8_t *ip = payload + align_up(JROW_BYTES * (size_t)nrows + 6 * nnz, 8);
-        for (uint64_t i = 0; i < N; i++) imp[i] += getd(ip, 8 * i);
+        for (uint64_t i = 0; i < N; i++) imp[i] += wl_getd(ip, 8 * i);
         for (uint32_t i = 0; i < nrows; i++, row++) {
             const uint8_t *q = payload + JROW_BYTES * (size_t)i;
-            uint32_t p = get32(q, 0), k = get32(q, 24);
+            uint32_t p = wl_get32(q, 0), k = wl_get32(q, 24);
             os_put(&rs, q, ROW_BYTES);
             if (pix[2 * p + 1] == 0) pix[2 * p] = (uint32_t)row;
             pix[2 * p + 1]++;
@@ -1130,7 +1103,7 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
                 goto done;
             }
             for (uint32_t e = 0; e < k; e++) {
-                tb.e_col[tb.ne] = get32(idx, 4 * (size_t)e);
+                tb.e_col[tb.ne] = wl_get32(idx, 4 * (size_t)e);
                 memcpy(&tb.e_val[tb.ne], val + 2 * (size_t)e, 2);
                 tb.e_row[tb.ne] = (uint8_t)tb.rows;
                 if (tb.e_col[tb.ne] >= N) {
@@ -1151,9 +1124,9 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
                     r = fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
                     goto done;
                 }
-                put64(tiles, TILE_BYTES * (size_t)tile, block_at);
-                put32(tiles, TILE_BYTES * (size_t)tile + 8, nc);
-                put32(tiles, TILE_BYTES * (size_t)tile + 12, nw);
+                wl_put64(tiles, TILE_BYTES * (size_t)tile, block_at);
+                wl_put32(tiles, TILE_BYTES * (size_t)tile + 8, nc);
+                wl_put32(tiles, TILE_BYTES * (size_t)tile + 12, nw);
                 os_put(&bs, tb.block, (size_t)b);
                 block_at += b;
                 l.nnz += ne;

@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bytes.h"
 #include "precompute_internal.h"
 #include "rays.h"
 #include "sampling.h"
@@ -256,37 +257,6 @@ wl_result wl_environment_cubemap(wl_environment env, unsigned n, wl_cubemap *out
 
 /* ---- Backgrounds from a ".miss" file ------------------------------------------------------- */
 
-typedef struct miss_camera {
-    double to_world[16], fov_x, near_clip, far_clip, offset[2];
-    unsigned width, height;
-} miss_camera;
-
-/* Direction of lib/scene.c's wl_scene_camera_ray, from the camera parameters alone. */
-static void camera_dir(const miss_camera *c, double px, double py, double dir[3])
-{
-    double aspect = (double)c->width / c->height, t = tan(0.5 * c->fov_x);
-    double sx = px / c->width + c->offset[0], sy = py / c->height + c->offset[1];
-    double d[3] = {(1.0 - 2.0 * sx) * t, (1.0 - 2.0 * sy) * t / aspect, 1.0};
-    double len = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    const double *m = c->to_world;
-    for (int r = 0; r < 3; r++)
-        dir[r] = (m[4 * r] * d[0] + m[4 * r + 1] * d[1] + m[4 * r + 2] * d[2]) / len;
-}
-
-static uint32_t rd32(const uint8_t *b, size_t at)
-{
-    uint32_t v;
-    memcpy(&v, b + at, 4);
-    return v;
-}
-
-static double rdf64(const uint8_t *b, size_t at)
-{
-    double v;
-    memcpy(&v, b + at, 8);
-    return v;
-}
-
 wl_result wl_background_from_misses(wl_environment env, const char *miss_path, unsigned width,
                                     unsigned height, float *rgb_out)
 {
@@ -303,30 +273,31 @@ wl_result wl_background_from_misses(wl_environment env, const char *miss_path, u
     wl_result r = WL_OK;
     if (got < WL_MISS_HEADER_BYTES || memcmp(b, WL_MISS_MAGIC, 8) != 0)
         r = wl_fail(ctx, WL_ERROR_BAD_DATA, "%s is not a wavelight .miss file", miss_path);
-    else if (rd32(b, 8) != WL_MISS_VERSION)
+    else if (wl_get32(b, 8) != WL_MISS_VERSION)
         r = wl_fail(ctx, WL_ERROR_UNSUPPORTED, "%s: version %u, this library reads %u", miss_path,
-                    rd32(b, 8), WL_MISS_VERSION);
-    else if (rd32(b, 12) != width || rd32(b, 16) != height)
+                    wl_get32(b, 8), WL_MISS_VERSION);
+    else if (wl_get32(b, 12) != width || wl_get32(b, 16) != height)
         r = wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s is for %ux%u pixels, not %ux%u", miss_path,
-                    rd32(b, 12), rd32(b, 16), width, height);
-    else if (got != want || wl_crc32(0, b, want - 4) != rd32(b, want - 4))
+                    wl_get32(b, 12), wl_get32(b, 16), width, height);
+    else if (got != want || wl_crc32(0, b, want - 4) != wl_get32(b, want - 4))
         r = wl_fail(ctx, WL_ERROR_BAD_DATA, "%s is truncated or corrupted (size or checksum)",
                     miss_path);
-    unsigned S = r == WL_OK ? rd32(b, 20) : 0;
+    unsigned S = r == WL_OK ? wl_get32(b, 20) : 0;
     if (r == WL_OK && (S < 1 || S > WL_MAX_SAMPLES))
         r = wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: %u samples per pixel edge", miss_path, S);
     if (r != WL_OK) {
         free(b);
         return r;
     }
-    miss_camera c;
+    /* The precompute's camera, from the header: the same rays as wl_scene_camera_ray. */
+    wl_camera c;
     size_t at = 32;
-    for (int k = 0; k < 16; k++, at += 8) c.to_world[k] = rdf64(b, at);
-    c.fov_x = rdf64(b, at);
-    c.near_clip = rdf64(b, at + 8);
-    c.far_clip = rdf64(b, at + 16);
-    c.offset[0] = rdf64(b, at + 24);
-    c.offset[1] = rdf64(b, at + 32);
+    for (int k = 0; k < 16; k++, at += 8) c.to_world[k] = wl_getd(b, at);
+    c.fov_x = wl_getd(b, at);
+    c.near_clip = wl_getd(b, at + 8);
+    c.far_clip = wl_getd(b, at + 16);
+    c.principal_offset[0] = wl_getd(b, at + 24);
+    c.principal_offset[1] = wl_getd(b, at + 32);
     c.width = width;
     c.height = height;
     unsigned L = S * S;
@@ -342,9 +313,9 @@ wl_result wl_background_from_misses(wl_environment env, const char *miss_path, u
             unsigned count = 0;
             for (unsigned j = 0; j < L; j++) {
                 if (!(mask >> j & 1)) continue;
-                double px, py, d[3], v[3];
+                double px, py, o[3], d[3], v[3];
                 wl_pixel_sample(x, y, width, S, j, &px, &py);
-                camera_dir(&c, px, py, d);
+                wl_camera_ray(&c, px, py, o, d);
                 wl_environment_eval(env, d, v);
                 for (int k = 0; k < 3; k++) acc[k] += v[k];
                 count++;

@@ -118,19 +118,6 @@ static double row_error(const float *got, const double *want, size_t N)
     return e;
 }
 
-static uint8_t *read_all(const char *path, size_t *size)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    uint8_t *b = malloc(n > 0 ? (size_t)n : 1);
-    *size = fread(b, 1, (size_t)n, f);
-    fclose(f);
-    return b;
-}
-
 static int file_exists(const char *p)
 {
     struct stat st;
@@ -208,7 +195,7 @@ static void test_constant_plane(void)
     }
     /* The file holds the same rows (pixel, albedo, coverage) and parses. */
     size_t bytes = 0;
-    uint8_t *file = read_all(out, &bytes);
+    uint8_t *file = wl_test_read_file(out, &bytes);
     wl_wlt_view v;
     wl_wlt_error err = {0, ""};
     CHECK(file && wl_wlt_parse(file, bytes, &v, &err) == WL_OK);
@@ -314,7 +301,7 @@ static void test_silhouette(void)
     snprintf(miss, sizeof miss, "%s.miss", out);
     CHECK_OK(ctx, wl_precompute(s, out, &o, NULL));
     size_t mbytes = 0;
-    uint8_t *mf = read_all(miss, &mbytes);
+    uint8_t *mf = wl_test_read_file(miss, &mbytes);
     CHECK(mf && mbytes == 256 + 64 * 8 + 4 && memcmp(mf, "WLMISS01", 8) == 0);
     unsigned partial = 0, empty = 0;
     size_t r = 0;
@@ -437,7 +424,7 @@ static void test_vertex_mode(void)
         CHECK(e < 1e-7);
     }
     size_t bytes = 0;
-    uint8_t *b = read_all(ply, &bytes);
+    uint8_t *b = wl_test_read_file(ply, &bytes);
     const char *hdr = "ply\nformat binary_little_endian 1.0\n";
     CHECK(b && bytes > 40 && memcmp(b, hdr, strlen(hdr)) == 0);
     if (b) {
@@ -495,15 +482,15 @@ static void test_resume(unsigned S)
     CHECK(st.rows_resumed == 96 && st.rows == rows);
     CHECK(c.first_seen == 96 && c.rows == rows - 96);
     size_t na = 0, nb = 0;
-    uint8_t *fa = read_all(a, &na), *fb = read_all(b, &nb);
+    uint8_t *fa = wl_test_read_file(a, &na), *fb = wl_test_read_file(b, &nb);
     CHECK(fa && fb && na == nb && memcmp(fa, fb, na) == 0);
     free(fa);
     free(fb);
     char ma[1300], mb[1300];
     snprintf(ma, sizeof ma, "%s.miss", a);
     snprintf(mb, sizeof mb, "%s.miss", b);
-    fa = read_all(ma, &na);
-    fb = read_all(mb, &nb);
+    fa = wl_test_read_file(ma, &na);
+    fb = wl_test_read_file(mb, &nb);
     CHECK(fa && fb && na == nb && memcmp(fa, fb, na) == 0);
     free(fa);
     free(fb);

@@ -31,20 +31,6 @@ static wl_scene load(const char *name, const wl_define *defs, size_t ndefs)
 
 static void tmp_path(char *out, size_t cap, const char *name) { snprintf(out, cap, "%s/%s", tmp, name); }
 
-static uint8_t *read_all(const char *path, size_t *size)
-{
-    *size = 0;
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    uint8_t *b = malloc(n > 0 ? (size_t)n : 1);
-    *size = fread(b, 1, (size_t)n, f);
-    fclose(f);
-    return b;
-}
-
 static int file_exists(const char *p)
 {
     struct stat st;
@@ -54,7 +40,7 @@ static int file_exists(const char *p)
 static int same_file(const char *a, const char *b)
 {
     size_t na = 0, nb = 0;
-    uint8_t *fa = read_all(a, &na), *fb = read_all(b, &nb);
+    uint8_t *fa = wl_test_read_file(a, &na), *fb = wl_test_read_file(b, &nb);
     int same = fa && fb && na == nb && memcmp(fa, fb, na) == 0;
     free(fa);
     free(fb);
@@ -134,7 +120,7 @@ static void test_projection_of_traced_rows(void)
     snprintf(shp, sizeof shp, "%s.sh", out);
     CHECK_OK(ctx, wl_precompute(s, out, &o, NULL));
     size_t size = 0;
-    uint8_t *b = read_all(shp, &size);
+    uint8_t *b = wl_test_read_file(shp, &size);
     uint64_t rows = 0;
     uint32_t k = 0;
     const float *got = b ? sh_coefficients(b, size, &rows, &k) : NULL;
@@ -192,7 +178,7 @@ static void test_projection_of_traced_rows(void)
 
     /* This .sh beside another job's .wlt (plain.wlt: other samples) is refused, naming both. */
     size_t nb = 0;
-    b = read_all(shp, &nb);
+    b = wl_test_read_file(shp, &nb);
     FILE *f = fopen(plain_sh, "wb");
     CHECK(b && f && fwrite(b, 1, nb, f) == nb);
     if (f) fclose(f);
@@ -223,7 +209,7 @@ static int stop_progress(void *user, uint64_t done, uint64_t total)
 static void cut_wlt_journal(const char *part, int keep)
 {
     size_t size = 0;
-    uint8_t *b = read_all(part, &size);
+    uint8_t *b = wl_test_read_file(part, &size);
     size_t at = 1024;
     for (int k = 0; b && k < keep && at + 24 <= size; k++) {
         uint64_t bytes;

@@ -91,20 +91,6 @@ static void path_in_dir(char *out, size_t cap, const char *name)
     snprintf(out, cap, "%s/%s", dir, name);
 }
 
-static uint8_t *read_all(const char *path, size_t *size)
-{
-    FILE *f = fopen(path, "rb");
-    *size = 0;
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    uint8_t *b = malloc(n > 0 ? (size_t)n : 1);
-    *size = fread(b, 1, (size_t)n, f);
-    fclose(f);
-    return b;
-}
-
 static void write_all(const char *path, const uint8_t *b, size_t size)
 {
     FILE *f = fopen(path, "wb");
@@ -210,7 +196,7 @@ static void check_projection(unsigned n, unsigned K, unsigned chunk)
     snprintf(path, sizeof path, "%s/proj-%u-%u.sh", dir, n, K);
     sh_write(&s, path, K, chunk, 42);
     size_t size = 0;
-    uint8_t *b = read_all(path, &size);
+    uint8_t *b = wl_test_read_file(path, &size);
     CHECK(b && size == wl_sht_file_bytes(s.rows, K));
     if (!b || size != wl_sht_file_bytes(s.rows, K)) {
         free(b);
@@ -262,18 +248,18 @@ static void test_projection_invariance(void)
     path_in_dir(b, sizeof b, "inv-b.sh");
     sh_write(&s, a, 49, 37, 5);
     size_t na = 0, nb = 0;
-    uint8_t *fa = read_all(a, &na);
+    uint8_t *fa = wl_test_read_file(a, &na);
     const char *sizes[] = {"1", "7", "64"};
     for (int k = 0; k < 3; k++) {
         setenv("WAVELIGHT_LOCAL_SIZE", sizes[k], 1);
         sh_write(&s, b, 49, 37, 5);
-        uint8_t *fb = read_all(b, &nb);
+        uint8_t *fb = wl_test_read_file(b, &nb);
         CHECK(fa && fb && na == nb && memcmp(fa, fb, na) == 0);
         free(fb);
     }
     unsetenv("WAVELIGHT_LOCAL_SIZE");
     sh_write(&s, b, 49, 256, 5); /* one chunk: only the header's chunk_rows differs */
-    uint8_t *fb = read_all(b, &nb);
+    uint8_t *fb = wl_test_read_file(b, &nb);
     CHECK(fa && fb && na == nb && memcmp(fa + WL_SHT_HEADER_BYTES, fb + WL_SHT_HEADER_BYTES,
                                          na - WL_SHT_HEADER_BYTES) == 0);
     free(fa);
@@ -295,7 +281,7 @@ static void test_journal(void)
     snprintf(part, sizeof part, "%s.partial", b);
     sh_write(&s, a, K, C, 9);
     size_t na = 0, nb = 0;
-    uint8_t *fa = read_all(a, &na);
+    uint8_t *fa = wl_test_read_file(a, &na);
     wl_sht_meta m = sh_meta(&s, K, C, 9);
     wl_sht_writer w = NULL;
     uint64_t done = 0;
@@ -310,7 +296,7 @@ static void test_journal(void)
     CHECK(done == 32);
     sh_add(w, &s, C, 32, s.rows);
     CHECK_OK(ctx, wl_sht_writer_finish(w));
-    uint8_t *fb = read_all(b, &nb);
+    uint8_t *fb = wl_test_read_file(b, &nb);
     CHECK(fa && fb && na == nb && memcmp(fa, fb, na) == 0);
     free(fb);
     CHECK(!file_exists(part));
@@ -320,7 +306,7 @@ static void test_journal(void)
     sh_add(w, &s, C, 0, 48);
     wl_sht_writer_abort(w);
     size_t nj = 0;
-    uint8_t *j = read_all(part, &nj);
+    uint8_t *j = wl_test_read_file(part, &nj);
     size_t rec = 24 + (size_t)C * (3 + K) * 4;
     CHECK(j && nj == WL_SHT_HEADER_BYTES + 3 * rec);
     write_all(part, j, nj - 5);
@@ -333,7 +319,7 @@ static void test_journal(void)
     CHECK(done == 16);
     sh_add(w, &s, C, 16, s.rows);
     CHECK_OK(ctx, wl_sht_writer_finish(w));
-    fb = read_all(b, &nb);
+    fb = wl_test_read_file(b, &nb);
     CHECK(fa && fb && na == nb && memcmp(fa, fb, na) == 0);
     free(fb);
     free(j);
@@ -411,7 +397,7 @@ static void test_loader(void)
     CHECK(wl_sh_transport_terms(NULL) == 0);
 
     size_t size = 0;
-    uint8_t *f = read_all(good, &size), *m = malloc(size);
+    uint8_t *f = wl_test_read_file(good, &size), *m = malloc(size);
     uint64_t c0 = wl_sht_coef_at(s.rows);
     expect_refused(bad, f, size - 1, WL_ERROR_BAD_DATA, "truncated");
     expect_refused(bad, f, 100, WL_ERROR_BAD_DATA, "too short");
@@ -516,7 +502,7 @@ static void check_relight_sh(unsigned n, unsigned Kst, const size_t *Ks, size_t 
     wlt_write(&s, wp, 0xabc0u + n);
     sh_write(&s, sp, Kst, 37, 0xabc0u + n);
     size_t fs = 0;
-    uint8_t *file = read_all(sp, &fs);
+    uint8_t *file = wl_test_read_file(sp, &fs);
     const float *tcoef = (const float *)(file + wl_sht_coef_at(s.rows));
     wl_transport t = NULL;
     wl_sh_transport st = NULL;

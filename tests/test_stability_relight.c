@@ -181,19 +181,6 @@ static void synth_write(wl_context c, const synth *s, const char *path)
     CHECK_OK(c, wl_wlt_writer_finish(w));
 }
 
-static uint8_t *read_file(const char *path, size_t *size)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    *size = (size_t)ftell(f);
-    fseek(f, 0, SEEK_SET);
-    uint8_t *b = malloc(*size ? *size : 1);
-    if (fread(b, 1, *size, f) != *size) *size = 0;
-    fclose(f);
-    return b;
-}
-
 /* The stored rows from the file's blocks: half bits (0 = absent) and per-row factors. */
 typedef struct stored {
     size_t rows, N;
@@ -205,7 +192,7 @@ typedef struct stored {
 static void stored_read(const char *path, stored *out)
 {
     size_t size = 0;
-    uint8_t *b = read_file(path, &size);
+    uint8_t *b = wl_test_read_file(path, &size);
     wl_wlt_view v;
     wl_wlt_error e;
     CHECK(b && wl_wlt_parse(b, size, &v, &e) == WL_OK);
@@ -504,14 +491,14 @@ static void run_transport(unsigned n, unsigned width, unsigned height, float *co
     check_encoder(&s, &st, label);
     /* The encoder on the device: the same file, byte for byte, for every group size. */
     size_t size0 = 0, differ = 0;
-    uint8_t *bytes0 = read_file(path, &size0);
+    uint8_t *bytes0 = wl_test_read_file(path, &size0);
     for (int z = 0; z < STAB_SIZES; z++) {
         char p2[760];
         snprintf(p2, sizeof p2, "%s.size%s", path, stab_sizes[z]);
         stab_use(stab_sizes[z]);
         synth_write(size_ctx[z], &s, p2);
         size_t size = 0;
-        uint8_t *b = read_file(p2, &size);
+        uint8_t *b = wl_test_read_file(p2, &size);
         differ += size != size0 || !b || memcmp(b, bytes0, size0) != 0;
         free(b);
         unlink(p2);

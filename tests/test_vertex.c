@@ -77,19 +77,6 @@ static float *coverage(wl_vertex_view v, size_t vertices)
     return cov;
 }
 
-static uint8_t *read_all(const char *path, size_t *size)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    uint8_t *b = malloc(n > 0 ? (size_t)n : 1);
-    *size = fread(b, 1, (size_t)n, f);
-    fclose(f);
-    return b;
-}
-
 static void write_all(const char *path, const uint8_t *b, size_t n)
 {
     FILE *f = fopen(path, "wb");
@@ -175,7 +162,7 @@ static void test_uniform_sphere(void)
     snprintf(mesh_out, sizeof mesh_out, "%s/sphere-relit.ply", tmp);
     CHECK_OK(ctx, wl_vertex_mesh_write(t, ply, rgb, WL_PLY_FLOAT, 0.0f, mesh_out));
     size_t bytes = 0, rec = 0, mb = 0, mrec = 0;
-    uint8_t *b = read_all(mesh_out, &bytes), *m = read_all(ply, &mb);
+    uint8_t *b = wl_test_read_file(mesh_out, &bytes), *m = wl_test_read_file(ply, &mb);
     const uint8_t *vb = ply_vertices(b, bytes, &rec), *vm = ply_vertices(m, mb, &mrec);
     CHECK(vb && rec == 36 && vm && mrec == 27);
     if (vb && vm && rec == 36 && mrec == 27 && (size_t)(vb - b) + in.width * rec <= bytes) {
@@ -190,7 +177,7 @@ static void test_uniform_sphere(void)
     }
     free(b);
     CHECK_OK(ctx, wl_vertex_mesh_write(t, ply, rgb, WL_PLY_SRGB8, 0.0f, mesh_out));
-    b = read_all(mesh_out, &bytes);
+    b = wl_test_read_file(mesh_out, &bytes);
     vb = ply_vertices(b, bytes, &rec);
     CHECK(vb && rec == 27);
     if (vb && rec == 27 && (size_t)(vb - b) + in.width * rec <= bytes) {
@@ -389,7 +376,7 @@ static void test_vertex_order(void)
 static void patch_header(const char *path, const char *out, size_t at, const void *bytes, size_t n)
 {
     size_t size = 0;
-    uint8_t *b = read_all(path, &size);
+    uint8_t *b = wl_test_read_file(path, &size);
     CHECK(b && size > 1024);
     if (!b) return;
     memcpy(b + at, bytes, n);

@@ -16,23 +16,6 @@ static void path_in(char *out, size_t cap, const char *name)
     snprintf(out, cap, "%s/%s", dir, name);
 }
 
-static uint8_t *read_all(const char *path, size_t *size)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    uint8_t *b = malloc(n > 0 ? (size_t)n : 1);
-    if (b && fread(b, 1, (size_t)n, f) != (size_t)n) {
-        free(b);
-        b = NULL;
-    }
-    fclose(f);
-    *size = (size_t)n;
-    return b;
-}
-
 static void write_all(const char *path, const uint8_t *b, size_t size)
 {
     FILE *f = fopen(path, "wb");
@@ -297,7 +280,7 @@ static void test_round_trip(void)
     snprintf(partial, sizeof partial, "%s.partial", path);
     CHECK(!file_exists(partial));
     size_t size = 0;
-    uint8_t *data = read_all(path, &size);
+    uint8_t *data = wl_test_read_file(path, &size);
     CHECK(data != NULL);
     if (!data) return;
     wl_wlt_view v;
@@ -426,7 +409,7 @@ static void test_resume(void)
     snprintf(tmp, sizeof tmp, "%s.tmp-%ld", two, (long)getpid());
     CHECK(!file_exists(tmp));
     size_t sa = 0, sb = 0;
-    uint8_t *a = read_all(one, &sa), *b = read_all(two, &sb);
+    uint8_t *a = wl_test_read_file(one, &sa), *b = wl_test_read_file(two, &sb);
     CHECK(a && b && sa == sb && memcmp(a, b, sa) == 0);
     free(a);
     free(b);
@@ -493,7 +476,7 @@ static void test_rejects(wl_context ctx)
     path_in(path, sizeof path, "good.wlt");
     write_job(&j, path);
     size_t size = 0;
-    uint8_t *good = read_all(path, &size), *b = malloc(size);
+    uint8_t *good = wl_test_read_file(path, &size), *b = malloc(size);
     CHECK(good && b);
     if (!good || !b) return;
     wl_transport t = NULL;

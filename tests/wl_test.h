@@ -4,6 +4,7 @@
 #define WL_TEST_H
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -79,6 +80,24 @@ static inline double wl_test_rand(unsigned long long *state)
     x ^= x >> 27;
     *state = x;
     return (double)((x * 2685821657736338717ULL) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* The whole file at path (free() it), *size its length; NULL and *size = 0 when it cannot be
+ * opened or read whole. */
+static inline uint8_t *wl_test_read_file(const char *path, size_t *size)
+{
+    *size = 0;
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    long n = fseek(f, 0, SEEK_END) == 0 ? ftell(f) : -1;
+    uint8_t *b = n >= 0 && fseek(f, 0, SEEK_SET) == 0 ? (uint8_t *)malloc(n > 0 ? (size_t)n : 1) : NULL;
+    if (b && fread(b, 1, (size_t)n, f) != (size_t)n) {
+        free(b);
+        b = NULL;
+    }
+    fclose(f);
+    if (b) *size = (size_t)n;
+    return b;
 }
 
 #endif

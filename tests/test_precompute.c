@@ -11,6 +11,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "test_capture.h"
 #include "wl_test.h"
 #include "wlt.h"
 
@@ -38,52 +39,13 @@ static void tmp_path(char *out, size_t cap, const char *name)
     snprintf(out, cap, "%s/%s", tmp, name);
 }
 
-/* Every row the precompute hands over, kept whole (test cases are small). */
-typedef struct capture {
-    size_t N, rows, cap;
-    float *texels;
-    wl_precompute_row *info;
-    uint64_t first_seen;
-    size_t calls, stop_after; /* nonzero: stop after that many chunks */
-} capture;
-
-static int on_rows(void *user, uint64_t first, size_t rows, const float *texels,
-                   const wl_precompute_row *info)
-{
-    capture *c = user;
-    if (c->calls == 0) c->first_seen = first;
-    if (c->rows + rows > c->cap) {
-        c->cap = (c->rows + rows) * 2;
-        c->texels = realloc(c->texels, c->cap * c->N * sizeof *c->texels);
-        c->info = realloc(c->info, c->cap * sizeof *c->info);
-        if (!c->texels || !c->info) exit(1);
-    }
-    memcpy(c->texels + c->rows * c->N, texels, rows * c->N * sizeof *texels);
-    memcpy(c->info + c->rows, info, rows * sizeof *info);
-    c->rows += rows;
-    c->calls++;
-    return c->stop_after && c->calls >= c->stop_after;
-}
-
-static void capture_free(capture *c)
-{
-    free(c->texels);
-    free(c->info);
-    memset(c, 0, sizeof *c);
-}
-
 static wl_precompute_options opts(int32_t mode, unsigned n, unsigned S, capture *c)
 {
     wl_precompute_options o = WL_PRECOMPUTE_OPTIONS_DEFAULT;
     o.mode = mode;
     o.cube = n;
     o.samples = S;
-    if (c) {
-        memset(c, 0, sizeof *c);
-        c->N = (size_t)6 * n * n;
-        o.rows = on_rows;
-        o.rows_user = c;
-    }
+    if (c) capture_attach(c, n, &o);
     return o;
 }
 
@@ -624,14 +586,7 @@ static void test_errors(void)
 
 int main(void)
 {
-    const char *src = getenv("WL_SOURCE_DIR"), *bin = getenv("WL_BINARY_DIR");
-    if (!src || !bin) {
-        fprintf(stderr, "WL_SOURCE_DIR and WL_BINARY_DIR must be set (ctest sets them)\n");
-        return 1;
-    }
-    snprintf(e2e, sizeof e2e, "%s/tests/e2e", src);
-    snprintf(tmp, sizeof tmp, "%s/precompute-tests", bin);
-    mkdir(tmp, 0755);
+    if (!wl_test_dirs(e2e, sizeof e2e, tmp, sizeof tmp, "precompute-tests")) return 1;
     ctx = wl_test_context();
     test_patterns();
     test_constant_plane();

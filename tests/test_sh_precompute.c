@@ -10,6 +10,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "test_capture.h"
 #include "wl_test.h"
 
 #define U (1.0 / 16777216.0) /* 2^-24 */
@@ -47,51 +48,13 @@ static int same_file(const char *a, const char *b)
     return same;
 }
 
-/* The rows the precompute hands over, kept whole. */
-typedef struct capture {
-    size_t N, rows, cap;
-    float *texels;
-    wl_precompute_row *info;
-    uint64_t first_seen;
-    size_t calls;
-} capture;
-
-static int on_rows(void *user, uint64_t first, size_t rows, const float *texels,
-                   const wl_precompute_row *info)
-{
-    capture *c = user;
-    if (c->calls++ == 0) c->first_seen = first;
-    if (c->rows + rows > c->cap) {
-        c->cap = (c->rows + rows) * 2;
-        c->texels = realloc(c->texels, c->cap * c->N * sizeof *c->texels);
-        c->info = realloc(c->info, c->cap * sizeof *c->info);
-        if (!c->texels || !c->info) exit(1);
-    }
-    memcpy(c->texels + c->rows * c->N, texels, rows * c->N * sizeof *texels);
-    memcpy(c->info + c->rows, info, rows * sizeof *info);
-    c->rows += rows;
-    return 0;
-}
-
-static void capture_free(capture *c)
-{
-    free(c->texels);
-    free(c->info);
-    memset(c, 0, sizeof *c);
-}
-
 static wl_precompute_options opts(unsigned n, unsigned S, unsigned K, capture *c)
 {
     wl_precompute_options o = WL_PRECOMPUTE_OPTIONS_DEFAULT;
     o.cube = n;
     o.samples = S;
     o.sh_terms = K;
-    if (c) {
-        memset(c, 0, sizeof *c);
-        c->N = (size_t)6 * n * n;
-        o.rows = on_rows;
-        o.rows_user = c;
-    }
+    if (c) capture_attach(c, n, &o);
     return o;
 }
 
@@ -492,14 +455,7 @@ static void test_vertex(void)
 
 int main(void)
 {
-    const char *src = getenv("WL_SOURCE_DIR"), *bin = getenv("WL_BINARY_DIR");
-    if (!src || !bin) {
-        fprintf(stderr, "WL_SOURCE_DIR and WL_BINARY_DIR must be set (ctest sets them)\n");
-        return 1;
-    }
-    snprintf(e2e, sizeof e2e, "%s/tests/e2e", src);
-    snprintf(tmp, sizeof tmp, "%s/sh-precompute-tests", bin);
-    mkdir(tmp, 0755);
+    if (!wl_test_dirs(e2e, sizeof e2e, tmp, sizeof tmp, "sh-precompute-tests")) return 1;
     ctx = wl_test_context();
     test_projection_of_traced_rows();
     test_resume();

@@ -10,6 +10,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "test_capture.h"
 #include "wl_test.h"
 #include "wlt.h"
 
@@ -474,14 +475,7 @@ static void test_header_and_errors(void)
 
 int main(void)
 {
-    const char *src = getenv("WL_SOURCE_DIR"), *bin = getenv("WL_BINARY_DIR");
-    if (!src || !bin) {
-        fprintf(stderr, "WL_SOURCE_DIR and WL_BINARY_DIR must be set (ctest sets them)\n");
-        return 1;
-    }
-    snprintf(e2e, sizeof e2e, "%s/tests/e2e", src);
-    snprintf(tmp, sizeof tmp, "%s/vertex-tests", bin);
-    mkdir(tmp, 0755);
+    if (!wl_test_dirs(e2e, sizeof e2e, tmp, sizeof tmp, "vertex-tests")) return 1;
     ctx = wl_test_context();
     test_uniform_sphere();
     test_vertex_vs_image();

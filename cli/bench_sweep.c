@@ -145,7 +145,7 @@ int sweep_open(wl_context ctx, cli_frame_inputs *fi, wl_sh_transport sh, unsigne
     s->total = 6 * (size_t)fi->info.n * fi->info.n;
     s->all = malloc(s->pixels * 3 * sizeof *s->all);
     s->img = malloc(s->pixels * 3 * sizeof *s->img);
-    s->times = calloc(4 * (size_t)reps, sizeof *s->times);
+    s->times = calloc(5 * (size_t)reps, sizeof *s->times);
     if (!s->all || !s->img || !s->times) {
         fprintf(stderr, "relight: out of memory for the benchmark's frames\n");
         return CLI_FAIL;
@@ -241,6 +241,7 @@ static wl_result time_wavelet(sweep_state *s, const sweep_method *m, size_t k, s
         ts[i] = cli_now() - t0;
         if (r == WL_OK) r = wl_relight(fi->t, s->light, fi->background, s->img, st);
         tr[i] = 1e-3 * (st->product_ms + st->resolve_ms);
+        s->times[4 * reps + i] = 1e-3 * st->product_ms;
     }
     wl_sparse_light sparse = {0};
     wl_cubemap approx = NULL;
@@ -279,6 +280,7 @@ static wl_result time_sh(sweep_state *s, size_t K, sweep_row *row, wl_relight_st
         tt[i] = cli_now() - t0;
         if (r == WL_OK) r = wl_relight_sh(fi->t, s->sh, c, K, fi->background, s->img, st);
         tr[i] = 1e-3 * (st->product_ms + st->resolve_ms);
+        s->times[4 * reps + i] = 1e-3 * st->product_ms;
     }
     wl_cubemap approx = NULL;
     if (r == WL_OK) r = wl_sh_basis_reconstruct(b, c, &approx);
@@ -336,7 +338,9 @@ int sweep_run(sweep_state *s, const sweep_plan *plan, const char *env_name, cons
             row.transform_ms = 1e3 * cli_median(s->times + reps, reps);
             row.relight_ms = 1e3 * cli_median(s->times + 3 * reps, reps);
             row.nnz_touched = st.nnz_touched;
-            row.relight_gbps = st.product_ms > 0 ? (double)st.bytes_streamed / (st.product_ms * 1e-3) * 1e-9 : 0;
+            /* the bytes of one frame (the same every repetition) over the median product time */
+            double product_s = cli_median(s->times + 4 * reps, reps);
+            row.relight_gbps = product_s > 0 ? (double)st.bytes_streamed / product_s * 1e-9 : 0;
             row.dense_ratio = st.nnz_touched ? (double)info->rows * (double)s->total / (double)st.nnz_touched : INFINITY;
             row.image_rel_l2 = cli_image_rel_l2(s->img, s->all, s->pixels * 3);
             row.image_rel_l2_ref = reference ? cli_image_rel_l2(s->img, reference, s->pixels * 3) : NAN;

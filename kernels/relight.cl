@@ -17,12 +17,33 @@ static float wl_half_value(ushort h)
     return as_float(as_uint(m) | (((uint)h & 0x8000u) << 16));
 }
 
-static float16 wl_half_value16(ushort16 h)
+/* Sixteen halves from p (16 × 2 bytes, 2-byte aligned) as floats. Where the device compiler is
+ * clang for x86-64 or AArch64 (PoCL's CPU targets), through clang's storage-only __fp16, which
+ * becomes one conversion instruction (vcvtph2ps, fcvtl) even without cl_khr_fp16; elsewhere the
+ * bit trick above. Both are exact, so the value is the same. */
+#if defined(__clang__) && (defined(__x86_64__) || defined(__aarch64__))
+typedef __fp16 wl_half16 __attribute__((ext_vector_type(16)));
+static float16 wl_load_half16(uint q, __global const ushort *p)
 {
-    uint16 u = convert_uint16(h);
+    return __builtin_convertvector(__builtin_astype(vload16(q, p), wl_half16), float16);
+}
+#else
+static float16 wl_load_half16(uint q, __global const ushort *p)
+{
+    uint16 u = convert_uint16(vload16(q, p));
     float16 m = as_float16((u & 0x7fffu) << 13) * 0x1p112f;
     return as_float16(as_uint16(m) | ((u & 0x8000u) << 16));
 }
+#endif
+
+/* acc + v × l: fused (one rounding) where the device has hardware FMA (WL_HAS_FMA, set by
+ * lib/context.c from CL_DEVICE_SINGLE_FP_CONFIG), else a multiply and an add. Every kernel below
+ * uses it for every term, so the bits are the same for any kernel and group size on a device. */
+#ifdef WL_HAS_FMA
+#define WL_MAC(acc, v, l) fma((v), (l), (acc))
+#else
+#define WL_MAC(acc, v, l) ((acc) + (v) * (l))
+#endif
 
 #define WL_DENSE_FLAG 0x80000000u
 #define WL_BATCH 4 /* dense columns applied per pass over a chunk's accumulators */
@@ -99,9 +120,31 @@ typedef struct wl_merge {
     uint a, b; /* next position in the walked list, search start in the other */
 } wl_merge;
 
+/* The tile's rank table, when the transport has one (lib/relight.c, build_rank): per 32
+ * columns a bit mask of those the tile stores and the count of its columns below them, so a
+ * selected column is found, or found absent, in one load. The search below it is a chain of
+ * dependent loads and mispredicted branches per match; these lookups are independent, so the
+ * core keeps many in flight. */
+typedef struct wl_rank {
+    __global const uint2 *words; /* NULL: no table, search the column list */
+} wl_rank;
+
 static int wl_next_match(wl_tile tl, uint wide, __global const uint *sel, uint sel_count,
-                         wl_merge *m, uint *c, uint *s)
+                         wl_rank rk, wl_merge *m, uint *c, uint *s)
 {
+    if (rk.words && sel_count <= tl.nc) {
+        while (m->a < sel_count) {
+            const uint j = sel[m->a++];
+            const uint2 w = rk.words[j >> 5];
+            const uint bit = j & 31u;
+            if ((w.x >> bit) & 1u) {
+                *c = w.y + popcount(w.x & ((1u << bit) - 1u));
+                *s = m->a - 1;
+                return 1;
+            }
+        }
+        return 0;
+    }
     if (sel_count <= tl.nc) {
         while (m->a < sel_count && m->b < tl.nc) {
             uint j = sel[m->a++];
@@ -138,9 +181,9 @@ static void wl_add_sparse(__global const uint *pl, uint b, uint e, float lr, flo
         uint w = pl[k], r = w >> 16;
         if (r < lo || r >= hi) continue;
         float v = wl_half_value((ushort)w);
-        acc[r] = acc[r] + v * lr;
-        acc[P + r] = acc[P + r] + v * lg;
-        acc[2 * P + r] = acc[2 * P + r] + v * lb;
+        acc[r] = WL_MAC(acc[r], v, lr);
+        acc[P + r] = WL_MAC(acc[P + r], v, lg);
+        acc[2 * P + r] = WL_MAC(acc[2 * P + r], v, lb);
     }
 }
 
@@ -152,34 +195,57 @@ static void wl_add_sparse(__global const uint *pl, uint b, uint e, float lr, flo
 #define WL_PREFETCH(p) ((void)(p))
 #endif
 
-#define WL_WINDOW 16 /* matches found (and their data prefetched) one window ahead of their use */
+#define WL_RING 64  /* matches found but not yet applied, at most */
+#define WL_FILL 32  /* matches found per refill */
+#define WL_AHEAD 16 /* matches whose data is prefetched ahead of their use */
 
-/* One window of matches: payload word ranges [b, e), selection slots, dense flags. */
-typedef struct wl_window {
-    uint b[WL_WINDOW], e[WL_WINDOW], s[WL_WINDOW];
-    uint dense; /* bit i: match i is a dense slab */
-    uint n;
-} wl_window;
+/* The matches found but not yet applied: a ring of payload word ranges [b, e), selection slots
+ * and dense flags. Entries [tail, pf) have been prefetched, [pf, head) not yet. */
+typedef struct wl_ring {
+    uint b[WL_RING], e[WL_RING], s[WL_RING], dense[WL_RING];
+    uint head, tail, pf;
+    int done; /* no matches left */
+} wl_ring;
 
-/* Finds the next (up to) WL_WINDOW matches and prefetches every cache line of their data, so
- * that the loads of one window overlap the arithmetic of the previous one (a frame's slabs are
- * 512-byte pieces scattered through the tile's block: too short for the hardware prefetcher). */
-static void wl_window_fill(wl_tile tl, uint wide, __global const uint *sel, uint sel_count,
-                           uint slab_words, wl_merge *m, wl_window *w)
+/* Finds up to WL_FILL more matches. Done in a burst of its own, apart from the arithmetic: each
+ * match's lookups (rank word or column search, then its descriptors) are loads that miss the
+ * cache, independent from one match to the next only here, where the core can keep many in
+ * flight; interleaved with the slab arithmetic each would stall the core for its latency. */
+static void wl_ring_fill(wl_tile tl, uint wide, __global const uint *sel, uint sel_count,
+                         wl_rank rk, uint slab_words, wl_merge *m, wl_ring *q)
 {
+    /* Two passes, so that neither waits on the other's loads: the matches' column slots first,
+     * then their descriptors. */
+    const uint first = q->head;
     uint c, s;
-    w->n = 0;
-    w->dense = 0;
-    while (w->n < WL_WINDOW && wl_next_match(tl, wide, sel, sel_count, m, &c, &s)) {
+    for (uint k = 0; k < WL_FILL; k++) {
+        if (!wl_next_match(tl, wide, sel, sel_count, rk, m, &c, &s)) {
+            q->done = 1;
+            break;
+        }
+        const uint i = q->head++ % WL_RING;
+        q->b[i] = c;
+        q->s[i] = s;
+    }
+    for (uint h = first; h != q->head; h++) {
+        const uint i = h % WL_RING, c = q->b[i];
         const uint d = tl.desc[c], b = c ? tl.desc[c - 1] & ~WL_DENSE_FLAG : 0u;
-        const uint e = (d & WL_DENSE_FLAG) ? b + slab_words : d;
-        w->b[w->n] = b;
-        w->e[w->n] = e;
-        w->s[w->n] = s;
-        if (d & WL_DENSE_FLAG) w->dense |= 1u << w->n;
+        const uint dense = (d & WL_DENSE_FLAG) != 0u;
+        q->b[i] = b;
+        q->e[i] = dense ? b + slab_words : d;
+        q->dense[i] = dense;
+    }
+}
+
+/* Keeps the data of the next WL_AHEAD matches on its way: every cache line of each, one match
+ * per match taken, so the misses stay at a steady rate (a frame's slabs are 512-byte pieces
+ * scattered through the tile's block, too short for the hardware prefetcher). */
+static void wl_ring_prefetch(wl_tile tl, wl_ring *q)
+{
+    while (q->pf < q->head && q->pf - q->tail < WL_AHEAD) {
+        const uint i = q->pf++ % WL_RING, b = q->b[i], e = q->e[i];
         for (uint k = b; k < e; k += 16u) WL_PREFETCH(tl.payload + k);
         if (e > b) WL_PREFETCH(tl.payload + e - 1u);
-        w->n++;
     }
 }
 
@@ -193,10 +259,10 @@ static void wl_apply_batch(wl_tile tl, __local float *acc, uint P, uint q0, uint
         float16 R = vload16(0, pr), G = vload16(0, pr + P), B = vload16(0, pr + 2u * P);
         for (uint i = 0; i < nb; i++) {
             __global const ushort *slab = (__global const ushort *)(tl.payload + boff[i]);
-            float16 v = wl_half_value16(vload16(q, slab));
-            R = R + v * br[i];
-            G = G + v * bg[i];
-            B = B + v * bb[i];
+            float16 v = wl_load_half16(q, slab);
+            R = WL_MAC(R, v, br[i]);
+            G = WL_MAC(G, v, bg[i]);
+            B = WL_MAC(B, v, bb[i]);
         }
         vstore16(R, 0, pr);
         vstore16(G, 0, pr + P);
@@ -206,18 +272,21 @@ static void wl_apply_batch(wl_tile tl, __local float *acc, uint P, uint q0, uint
 
 /* CPUs: work-item lid owns the 16-row chunks [q0, q1) of the tile; dense columns are applied up
  * to WL_BATCH per pass over a chunk (three float16 accumulators in registers), sparse ones entry
- * by entry; matches come a window ahead (wl_window_fill). No barriers: nobody touches another's
- * rows. acc: 3 planes of P floats (R, G, B), P = tile_rows rounded up to 16 (slabs carry that
- * padding). touched: {entries, bytes} per tile. */
+ * by entry; matches come through a ring (wl_ring_fill, wl_ring_prefetch). No barriers: nobody
+ * touches another's rows. acc: 3 planes of P floats (R, G, B), P = tile_rows rounded up to 16
+ * (slabs carry that padding). touched: {entries, bytes} per tile. rank: the rank table
+ * (rank_words per tile) or, with rank_words 0, a dummy. */
 __kernel void wl_relight_tiles_chunks(__global const uint *tiles, __global const uchar *blocks,
                                       const uint wide, const uint tile_rows, const uint rows,
                                       __global const uint *sel_index,
                                       __global const float *sel_rgb, const uint sel_count,
                                       __global const float4 *row_factor, __global float4 *row_out,
-                                      __global uint *touched, __local float *acc)
+                                      __global uint *touched, __global const uint2 *rank,
+                                      const uint rank_words, __local float *acc)
 {
     const uint t = get_group_id(0), lid = get_local_id(0), L = get_local_size(0);
     const wl_tile tl = wl_tile_open(tiles, blocks, wide, tile_rows, rows, t);
+    const wl_rank rk = {rank_words ? rank + (ulong)t * rank_words : NULL};
     const uint P = (tile_rows + 15u) & ~15u, chunks = (tl.nrows + 15u) / 16u;
     const uint per = (chunks + L - 1u) / L, q0 = min(chunks, lid * per), q1 = min(chunks, q0 + per);
     const uint slab_words = ((tl.nrows + 15u) & ~15u) / 2u;
@@ -230,36 +299,36 @@ __kernel void wl_relight_tiles_chunks(__global const uint *tiles, __global const
     uint boff[WL_BATCH];
     float br[WL_BATCH], bg[WL_BATCH], bb[WL_BATCH];
     wl_merge m = {0u, 0u};
-    wl_window win[2];
-    uint cur = 0;
-    wl_window_fill(tl, wide, sel_index, sel_count, slab_words, &m, &win[0]);
-    while (win[cur].n) {
-        wl_window_fill(tl, wide, sel_index, sel_count, slab_words, &m, &win[cur ^ 1u]);
-        const wl_window *w = &win[cur];
-        for (uint i = 0; i < w->n; i++) {
-            const uint s = w->s[i], b = w->b[i], e = w->e[i];
-            if (w->dense >> i & 1u) {
-                boff[nb] = b;
-                br[nb] = sel_rgb[3 * s];
-                bg[nb] = sel_rgb[3 * s + 1];
-                bb[nb] = sel_rgb[3 * s + 2];
-                if (++nb == WL_BATCH) {
-                    wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
-                    nb = 0;
-                }
-                streamed += tl.nrows;
-                bytes += 4u * slab_words + 4u;
-            } else {
-                /* Flush the batch first: each row sees its columns in ascending order. */
-                if (nb) wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
+    wl_ring ring;
+    ring.head = ring.tail = ring.pf = 0u;
+    ring.done = 0;
+    while (1) {
+        if (!ring.done && ring.head - ring.tail <= WL_RING - WL_FILL)
+            wl_ring_fill(tl, wide, sel_index, sel_count, rk, slab_words, &m, &ring);
+        wl_ring_prefetch(tl, &ring);
+        if (ring.tail == ring.head) break;
+        const uint i = ring.tail++ % WL_RING;
+        const uint s = ring.s[i], b = ring.b[i], e = ring.e[i], dense = ring.dense[i];
+        if (dense) {
+            boff[nb] = b;
+            br[nb] = sel_rgb[3 * s];
+            bg[nb] = sel_rgb[3 * s + 1];
+            bb[nb] = sel_rgb[3 * s + 2];
+            if (++nb == WL_BATCH) {
+                wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
                 nb = 0;
-                wl_add_sparse(tl.payload, b, e, sel_rgb[3 * s], sel_rgb[3 * s + 1],
-                              sel_rgb[3 * s + 2], acc, P, 16u * q0, 16u * q1);
-                streamed += e - b;
-                bytes += 4u * (e - b) + 4u;
             }
+            streamed += tl.nrows;
+            bytes += 4u * slab_words + 4u;
+        } else {
+            /* Flush the batch first: each row sees its columns in ascending order. */
+            if (nb) wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
+            nb = 0;
+            wl_add_sparse(tl.payload, b, e, sel_rgb[3 * s], sel_rgb[3 * s + 1], sel_rgb[3 * s + 2],
+                          acc, P, 16u * q0, 16u * q1);
+            streamed += e - b;
+            bytes += 4u * (e - b) + 4u;
         }
-        cur ^= 1u;
     }
     if (nb) wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
     for (uint r = 16u * q0; r < min(16u * q1, tl.nrows); r++) {
@@ -279,25 +348,27 @@ __kernel void wl_relight_tiles_rows(__global const uint *tiles, __global const u
                                     __global const uint *sel_index, __global const float *sel_rgb,
                                     const uint sel_count, __global const float4 *row_factor,
                                     __global float4 *row_out, __global uint *touched,
+                                    __global const uint2 *rank, const uint rank_words,
                                     __local float *acc)
 {
     const uint t = get_group_id(0), lid = get_local_id(0), L = get_local_size(0);
     const wl_tile tl = wl_tile_open(tiles, blocks, wide, tile_rows, rows, t);
+    const wl_rank rk = {rank_words ? rank + (ulong)t * rank_words : NULL};
     const uint P = (tile_rows + 15u) & ~15u;
     const uint slab_words = ((tl.nrows + 15u) & ~15u) / 2u;
     for (uint r = lid; r < tl.nrows; r += L) acc[r] = acc[P + r] = acc[2u * P + r] = 0.0f;
     uint streamed = 0, bytes = 0, c, s;
     wl_merge m = {0u, 0u};
-    while (wl_next_match(tl, wide, sel_index, sel_count, &m, &c, &s)) {
+    while (wl_next_match(tl, wide, sel_index, sel_count, rk, &m, &c, &s)) {
         uint w = tl.desc[c], b = c ? tl.desc[c - 1] & ~WL_DENSE_FLAG : 0u;
         float lr = sel_rgb[3 * s], lg = sel_rgb[3 * s + 1], lb = sel_rgb[3 * s + 2];
         if (w & WL_DENSE_FLAG) {
             __global const ushort *slab = (__global const ushort *)(tl.payload + b);
             for (uint r = lid; r < tl.nrows; r += L) {
                 float v = wl_half_value(slab[r]);
-                acc[r] = acc[r] + v * lr;
-                acc[P + r] = acc[P + r] + v * lg;
-                acc[2u * P + r] = acc[2u * P + r] + v * lb;
+                acc[r] = WL_MAC(acc[r], v, lr);
+                acc[P + r] = WL_MAC(acc[P + r], v, lg);
+                acc[2u * P + r] = WL_MAC(acc[2u * P + r], v, lb);
             }
             streamed += tl.nrows;
             bytes += 4u * slab_words + 4u;
@@ -307,9 +378,9 @@ __kernel void wl_relight_tiles_rows(__global const uint *tiles, __global const u
                 uint x = tl.payload[k], r = x >> 16;
                 if (r % L != lid) continue;
                 float v = wl_half_value((ushort)x);
-                acc[r] = acc[r] + v * lr;
-                acc[P + r] = acc[P + r] + v * lg;
-                acc[2u * P + r] = acc[2u * P + r] + v * lb;
+                acc[r] = WL_MAC(acc[r], v, lr);
+                acc[P + r] = WL_MAC(acc[P + r], v, lg);
+                acc[2u * P + r] = WL_MAC(acc[2u * P + r], v, lb);
             }
             streamed += e - b;
             bytes += 4u * (e - b) + 4u;

@@ -355,7 +355,13 @@ wl_result wl_build_program(wl_context ctx, const char *name, const char *src, si
     cl_int err;
     cl_program prog = clCreateProgramWithSource(ctx->cl, ns, srcs, lens, &err);
     if (err != CL_SUCCESS) return wl_cl_fail(ctx, err, "clCreateProgramWithSource");
-    err = clBuildProgram(prog, 1, &ctx->device, "-cl-std=CL1.2", NULL, NULL);
+    /* WL_HAS_FMA: the device fuses multiply-adds in hardware (kernels/relight.cl uses fma() then;
+     * a software fma would be slow). */
+    cl_device_fp_config fp = 0;
+    clGetDeviceInfo(ctx->device, CL_DEVICE_SINGLE_FP_CONFIG, sizeof fp, &fp, NULL);
+    const char *opts = (fp & CL_FP_FMA) && !(fp & CL_FP_SOFT_FLOAT) ? "-cl-std=CL1.2 -DWL_HAS_FMA=1"
+                                                                    : "-cl-std=CL1.2";
+    err = clBuildProgram(prog, 1, &ctx->device, opts, NULL, NULL);
     if (err != CL_SUCCESS) {
         size_t log_size = 0;
         clGetProgramBuildInfo(prog, ctx->device, CL_PROGRAM_BUILD_LOG, 0, NULL, &log_size);

@@ -28,6 +28,8 @@ struct wl_transport_t {
                                   frame: the merge reads only parts of them) */
     uint64_t last_payload, last_rows_bytes;
     cl_mem tiles_dir, blocks, row_factor, pixel_rows, row_out, touched, background, out;
+    cl_mem rank;               /* tiles x rank_words {bits, count below}, or a dummy */
+    cl_uint rank_words;        /* 0: no rank table (the kernel searches the column lists) */
     void *blocks_host;         /* CPU devices: the host memory behind `blocks` (see upload) */
     size_t blocks_host_bytes;
 };
@@ -39,7 +41,7 @@ void wl_transport_release(wl_transport t)
 {
     if (!t) return;
     cl_mem m[] = {t->tiles_dir, t->blocks, t->row_factor, t->pixel_rows,
-                  t->row_out, t->touched, t->background, t->out};
+                  t->row_out, t->touched, t->background, t->out, t->rank};
     for (size_t i = 0; i < sizeof m / sizeof m[0]; i++) wl_mem_free(m[i]);
     if (t->blocks_host) munmap(t->blocks_host, t->blocks_host_bytes);
     free(t->importance);
@@ -86,6 +88,49 @@ static wl_result alloc_blocks(wl_transport t, const void *src, size_t bytes, con
     return WL_OK;
 }
 
+/* Per tile and per 32 columns {bit mask of the columns the tile stores, how many it stores below
+ * them}: the product kernel then finds a selected column in one load instead of searching the
+ * tile's column list (kernels/relight.cl, wl_rank). 6n²/4 bytes per tile (6 KiB at n = 64); built
+ * when that stays under 1/16 of the tiles' bytes; WAVELIGHT_RELIGHT_RANK = 0 or 1 turns it off
+ * or on whatever the size (the image is the same bits either way; test_relight compares). */
+static wl_result build_rank(wl_transport t, const wl_wlt_view *v, const char *path)
+{
+    wl_context ctx = t->ctx;
+    const size_t N = (size_t)6 * t->meta.n * t->meta.n, words = (N + 31) / 32;
+    const size_t bytes = t->tiles * words * 2 * sizeof(uint32_t);
+    const char *env = getenv("WAVELIGHT_RELIGHT_RANK");
+    int want = env ? strcmp(env, "0") != 0 : bytes <= v->sec_bytes[WL_WLT_SEC_BLOCKS] / 16;
+    if (!want || !t->tiles || words > UINT32_MAX / 2 || t->tiles > SIZE_MAX / words / 8) {
+        t->rank_words = 0;
+        return alloc_upload(ctx, 0, NULL, &t->rank);
+    }
+    uint32_t *r = calloc(t->tiles * words * 2, sizeof *r);
+    if (!r) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
+    for (size_t i = 0; i < t->tiles; i++) {
+        uint64_t off;
+        uint32_t nc;
+        memcpy(&off, v->tiles_data + 16 * i, 8);
+        memcpy(&nc, v->tiles_data + 16 * i + 8, 4);
+        const uint8_t *cols = v->blocks_data + off;
+        uint32_t *w = r + 2 * words * i;
+        for (uint32_t c = 0; c < nc; c++) {
+            uint32_t j;
+            if (t->index_bytes == 4) memcpy(&j, cols + 4 * (size_t)c, 4);
+            else j = (uint32_t)cols[2 * (size_t)c] | (uint32_t)cols[2 * (size_t)c + 1] << 8;
+            w[2 * (j / 32)] |= 1u << (j % 32); /* the parser checked j < N, ascending */
+        }
+        uint32_t below = 0;
+        for (size_t k = 0; k < words; k++) {
+            w[2 * k + 1] = below;
+            below += (uint32_t)__builtin_popcount(w[2 * k]);
+        }
+    }
+    wl_result res = alloc_upload(ctx, bytes, r, &t->rank);
+    free(r);
+    t->rank_words = (cl_uint)words;
+    return res;
+}
+
 static wl_result upload(wl_transport t, const wl_wlt_view *v, const char *path)
 {
     wl_context ctx = t->ctx;
@@ -113,6 +158,7 @@ static wl_result upload(wl_transport t, const wl_wlt_view *v, const char *path)
     WL_CHECK(res);
     WL_CHECK(alloc_upload(ctx, v->sec_bytes[WL_WLT_SEC_TILES], v->tiles_data, &t->tiles_dir));
     WL_CHECK(alloc_blocks(t, v->blocks_data, (size_t)big, path));
+    WL_CHECK(build_rank(t, v, path));
     WL_CHECK(alloc_upload(ctx, v->sec_bytes[WL_WLT_SEC_PIXELS], v->pixels_data, &t->pixel_rows));
     WL_CHECK(alloc_upload(ctx, rows * 4 * sizeof(float), NULL, &t->row_out));
     WL_CHECK(alloc_upload(ctx, t->tiles * 2 * sizeof(cl_uint), NULL, &t->touched));
@@ -285,11 +331,12 @@ static wl_result relight_run(wl_transport t, wl_lighting l, cl_mem bg, cl_mem ou
         cl_uint wide = t->index_bytes == 4, tr = t->meta.tile_rows, rows = (cl_uint)t->rows,
                 sc = (cl_uint)count;
         cl_uint padded = (tr + WL_WLT_SLAB_ROWS - 1) / WL_WLT_SLAB_ROWS * WL_WLT_SLAB_ROWS;
-        WL_CHECK(wl_set_args(ctx, kt, "wl_relight_tiles", 12, sizeof(cl_mem), &t->tiles_dir,
+        WL_CHECK(wl_set_args(ctx, kt, "wl_relight_tiles", 14, sizeof(cl_mem), &t->tiles_dir,
                              sizeof(cl_mem), &t->blocks, sizeof wide, &wide, sizeof tr, &tr,
                              sizeof rows, &rows, sizeof(cl_mem), &sel_index, sizeof(cl_mem),
                              &sel_rgb, sizeof sc, &sc, sizeof(cl_mem), &t->row_factor,
                              sizeof(cl_mem), &t->row_out, sizeof(cl_mem), &t->touched,
+                             sizeof(cl_mem), &t->rank, sizeof t->rank_words, &t->rank_words,
                              3 * (size_t)padded * sizeof(float), (const void *)NULL));
         WL_CHECK(wl_launch_1d(ctx, kt, t->tiles * local, local));
     }

@@ -410,6 +410,23 @@ static void test_image(wl_context ctx)
         frame(ctx, t, l, &s, &st, kk[q], 1, img2, ref);
         CHECK(memcmp(img, img2, vals * sizeof *img) == 0);
     }
+    /* with and without the rank table (lib/relight.c, build_rank): the same matches, the same
+     * bits, for both kernels */
+    for (int rank = 0; rank < 2; rank++) {
+        setenv("WAVELIGHT_RELIGHT_RANK", rank ? "1" : "0", 1);
+        wl_transport t2 = NULL;
+        CHECK_OK(ctx, wl_transport_load(ctx, path, &t2));
+        for (size_t q = 0; q < 2; q++)
+            for (size_t kern = 0; kern < 2; kern++) {
+                setenv("WAVELIGHT_RELIGHT_KERNEL", kernels[kern], 1);
+                frame(ctx, t, l, &s, &st, kk[q], 1, img, ref);
+                frame(ctx, t2, l, &s, &st, kk[q], 1, img2, ref);
+                CHECK(memcmp(img, img2, vals * sizeof *img) == 0);
+            }
+        unsetenv("WAVELIGHT_RELIGHT_KERNEL");
+        wl_transport_release(t2);
+    }
+    unsetenv("WAVELIGHT_RELIGHT_RANK");
 
     /* device buffers */
     wl_buffer bgb = NULL, outb = NULL;
@@ -628,17 +645,23 @@ static void test_split(wl_context ctx)
         stored st;
         stored_read(path, &st);
         wl_transport t = NULL;
-        CHECK_OK(ctx, wl_transport_load(ctx, path, &t));
         const size_t ks[] = {s.N, 7};
-        for (size_t q = 0; q < 2; q++) {
-            for (size_t kern = 0; kern < 2; kern++) {
-                setenv("WAVELIGHT_RELIGHT_KERNEL", kern ? "rows" : "chunks", 1);
-                setenv("WAVELIGHT_LOCAL_SIZE", kern ? "64" : "3", 1);
-                frame(ctx, t, l, &s, &st, ks[q], 1, img, ref);
-                if (d == 0 && kern == 0) memcpy(img0 + q * vals, img, vals * sizeof *img);
-                else CHECK(memcmp(img0 + q * vals, img, vals * sizeof *img) == 0);
+        for (int rank = 0; rank < 2; rank++) { /* without and with the rank table */
+            setenv("WAVELIGHT_RELIGHT_RANK", rank ? "1" : "0", 1);
+            if (rank) wl_transport_release(t);
+            CHECK_OK(ctx, wl_transport_load(ctx, path, &t));
+            for (size_t q = 0; q < 2; q++) {
+                for (size_t kern = 0; kern < 2; kern++) {
+                    setenv("WAVELIGHT_RELIGHT_KERNEL", kern ? "rows" : "chunks", 1);
+                    setenv("WAVELIGHT_LOCAL_SIZE", kern ? "64" : "3", 1);
+                    frame(ctx, t, l, &s, &st, ks[q], 1, img, ref);
+                    if (d == 0 && kern == 0 && rank == 0)
+                        memcpy(img0 + q * vals, img, vals * sizeof *img);
+                    else CHECK(memcmp(img0 + q * vals, img, vals * sizeof *img) == 0);
+                }
             }
         }
+        unsetenv("WAVELIGHT_RELIGHT_RANK");
         unsetenv("WAVELIGHT_RELIGHT_KERNEL");
         unsetenv("WAVELIGHT_LOCAL_SIZE");
         if (divisors[d] == 1) CHECK(st.dense_columns == 0);

@@ -49,7 +49,8 @@ typedef struct sweep_state {
     wl_lighting light;
     float *all;                 /* the current environment with every term: image_rel_l2's target */
     float *img;                 /* scratch frame */
-    double *times;              /* 4 x reps */
+    double *times;              /* 5 x reps: frame, transform, select, relight, product */
+    double triad_gbps;          /* the measured bandwidth (0: not known): the table's "triad" column */
     unsigned reps;
     size_t pixels, total;
     wl_sh_basis bases[SWEEP_MAX_TERMS]; /* one per K, made on first use, kept across envs */

@@ -108,6 +108,7 @@ int cmd_bench(int argc, char **argv)
            device ? device : "");
     double gbps = 0;
     if (sweep_print_setup(ctx, &fi, stdout, &gbps) != CLI_OK) goto done;
+    sw.triad_gbps = gbps;
 
     /* Dense pixel-basis product: sgemv over unthresholded rows (rows x 6 n^2 floats), measured on
      * as many rows as fit in 512 MiB and extrapolated linearly to all rows. */
@@ -129,7 +130,8 @@ int cmd_bench(int argc, char **argv)
     }
     if (sweep_run(&sw, &plan, sweep_base_name(envp), ref, stdout, csv) != CLI_OK) goto done;
     printf("relight_gbps: bytes the product streamed (dense slabs, sparse entries, matched column descriptors,\n"
-           "row factors and sums; docs/TRANSPORT.md) over the product kernel's time, against the triad's %.2f GB/s;\n"
+           "row factors and sums; docs/TRANSPORT.md) over the product kernel's median time; triad: that as a share\n"
+           "of the triad's %.2f GB/s measured above;\n"
            "dense/x: the dense product's multiply-adds over the entries touched.\n", gbps);
     if (csv) {
         int bad = fclose(csv) != 0;

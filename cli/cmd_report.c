@@ -629,6 +629,7 @@ int cmd_report(int argc, char **argv)
     double gbps = 0;
     if (wl_context_device(ctx, &dev) != WL_OK || sweep_print_setup(ctx, &fi, stdout, &gbps) != CLI_OK) goto done;
     if (sweep_open(ctx, &fi, sh, (unsigned)a.reps, &sw) != CLI_OK) goto done;
+    sw.triad_gbps = gbps;
 
     for (size_t e = 0; e < env_count; e++) {
         report_env *v = &envs[e];

@@ -270,6 +270,62 @@ static void wl_apply_batch(wl_tile tl, __local float *acc, uint P, uint q0, uint
     }
 }
 
+#define WL_ROW_STRADDLES 0xffffffffu /* row_end: the row's pixel has rows in another tile too */
+#define WL_ROW_INNER 0xfffffffeu     /* row_end: not its pixel's last row; that one adds it */
+
+/* A pixel's value from its rows' sums: rows summed in file order, then the background in the
+ * part of the footprint no row covers. The resolve kernels and the product kernels' own
+ * epilogue (wl_tile_finish) all come here, so a pixel has the same bits whichever writes it. */
+static void wl_pixel_value(float3 *sum, float *cov, float4 v, float coverage)
+{
+    sum->x = sum->x + v.x;
+    sum->y = sum->y + v.y;
+    sum->z = sum->z + v.z;
+    *cov = *cov + coverage;
+}
+
+static void wl_pixel_store(float3 sum, float cov, __global const float *background,
+                           uint has_background, uint p, __global float *out)
+{
+    if (has_background) {
+        float w = max(0.0f, 1.0f - cov);
+        sum.x = sum.x + w * background[3 * p];
+        sum.y = sum.y + w * background[3 * p + 1];
+        sum.z = sum.z + w * background[3 * p + 2];
+    }
+    out[3 * p] = sum.x;
+    out[3 * p + 1] = sum.y;
+    out[3 * p + 2] = sum.z;
+}
+
+/* After a tile's product (all its work-items past the barrier): row r of the tile, from the
+ * accumulators. A row whose pixel lies wholly in this tile is summed into the pixel here by the
+ * pixel's last row (row_end = the pixel), and written nowhere else; a row of a pixel that
+ * straddles two tiles goes to row_out, for the resolve of the leftover pixels. */
+static void wl_tile_finish(wl_tile tl, uint r, __local const float *acc, uint P,
+                           __global const float4 *row_factor, __global float4 *row_out,
+                           __global const uint *row_end, __global const uint *pixel_rows,
+                           __global const float *background, uint has_background,
+                           __global float *out)
+{
+    const uint g = tl.row0 + r, p = row_end[g];
+    if (p == WL_ROW_INNER) return;
+    if (p == WL_ROW_STRADDLES) {
+        float4 f = row_factor[g];
+        row_out[g] = (float4)(acc[r] * f.x, acc[P + r] * f.y, acc[2u * P + r] * f.z, 0.0f);
+        return;
+    }
+    float3 sum = (float3)(0.0f);
+    float cov = 0.0f;
+    for (uint i = pixel_rows[2 * p]; i <= g; i++) {
+        const uint li = i - tl.row0;
+        float4 f = row_factor[i];
+        wl_pixel_value(&sum, &cov,
+                       (float4)(acc[li] * f.x, acc[P + li] * f.y, acc[2u * P + li] * f.z, 0.0f), f.w);
+    }
+    wl_pixel_store(sum, cov, background, has_background, p, out);
+}
+
 /* CPUs: work-item lid owns the 16-row chunks [q0, q1) of the tile; dense columns are applied up
  * to WL_BATCH per pass over a chunk (three float16 accumulators in registers), sparse ones entry
  * by entry; matches come through a ring (wl_ring_fill, wl_ring_prefetch). No barriers: nobody
@@ -282,7 +338,10 @@ __kernel void wl_relight_tiles_chunks(__global const uint *tiles, __global const
                                       __global const float *sel_rgb, const uint sel_count,
                                       __global const float4 *row_factor, __global float4 *row_out,
                                       __global uint *touched, __global const uint2 *rank,
-                                      const uint rank_words, __local float *acc)
+                                      const uint rank_words, __global const uint *row_end,
+                                      __global const uint *pixel_rows,
+                                      __global const float *background, const uint has_background,
+                                      __global float *out, __local float *acc)
 {
     const uint t = get_group_id(0), lid = get_local_id(0), L = get_local_size(0);
     const wl_tile tl = wl_tile_open(tiles, blocks, wide, tile_rows, rows, t);
@@ -331,10 +390,10 @@ __kernel void wl_relight_tiles_chunks(__global const uint *tiles, __global const
         }
     }
     if (nb) wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
-    for (uint r = 16u * q0; r < min(16u * q1, tl.nrows); r++) {
-        float4 f = row_factor[tl.row0 + r];
-        row_out[tl.row0 + r] = (float4)(acc[r] * f.x, acc[P + r] * f.y, acc[2u * P + r] * f.z, 0.0f);
-    }
+    barrier(CLK_LOCAL_MEM_FENCE); /* a pixel's rows may be another work-item's */
+    for (uint r = 16u * q0; r < min(16u * q1, tl.nrows); r++)
+        wl_tile_finish(tl, r, acc, P, row_factor, row_out, row_end, pixel_rows, background,
+                       has_background, out);
     if (lid == 0) {
         touched[2 * t] = streamed;
         touched[2 * t + 1] = bytes;
@@ -349,7 +408,9 @@ __kernel void wl_relight_tiles_rows(__global const uint *tiles, __global const u
                                     const uint sel_count, __global const float4 *row_factor,
                                     __global float4 *row_out, __global uint *touched,
                                     __global const uint2 *rank, const uint rank_words,
-                                    __local float *acc)
+                                    __global const uint *row_end, __global const uint *pixel_rows,
+                                    __global const float *background, const uint has_background,
+                                    __global float *out, __local float *acc)
 {
     const uint t = get_group_id(0), lid = get_local_id(0), L = get_local_size(0);
     const wl_tile tl = wl_tile_open(tiles, blocks, wide, tile_rows, rows, t);
@@ -386,10 +447,10 @@ __kernel void wl_relight_tiles_rows(__global const uint *tiles, __global const u
             bytes += 4u * (e - b) + 4u;
         }
     }
-    for (uint r = lid; r < tl.nrows; r += L) {
-        float4 f = row_factor[tl.row0 + r];
-        row_out[tl.row0 + r] = (float4)(acc[r] * f.x, acc[P + r] * f.y, acc[2u * P + r] * f.z, 0.0f);
-    }
+    barrier(CLK_LOCAL_MEM_FENCE);
+    for (uint r = lid; r < tl.nrows; r += L)
+        wl_tile_finish(tl, r, acc, P, row_factor, row_out, row_end, pixel_rows, background,
+                       has_background, out);
     if (lid == 0) {
         touched[2 * t] = streamed;
         touched[2 * t + 1] = bytes;
@@ -398,29 +459,39 @@ __kernel void wl_relight_tiles_rows(__global const uint *tiles, __global const u
 
 /* pixel_rows: {first row, row count} per pixel; row_factor.w the row's coverage. Rows are summed
  * in file order; the background fills the part of the footprint no row covers. */
+static void wl_resolve_pixel(uint p, __global const uint *pixel_rows, __global const float4 *row_out,
+                             __global const float4 *row_factor, __global const float *background,
+                             uint has_background, __global float *out)
+{
+    const uint first = pixel_rows[2 * p], count = pixel_rows[2 * p + 1];
+    float3 sum = (float3)(0.0f);
+    float cov = 0.0f;
+    for (uint i = first; i < first + count; i++)
+        wl_pixel_value(&sum, &cov, row_out[i], row_factor[i].w);
+    wl_pixel_store(sum, cov, background, has_background, p, out);
+}
+
+/* Every pixel (the SH baseline's rows, lib/sh_transport.c). */
 __kernel void wl_relight_resolve(__global const uint *pixel_rows, __global const float4 *row_out,
                                  __global const float4 *row_factor,
                                  __global const float *background, const uint has_background,
                                  const uint pixels, __global float *out)
 {
     const uint p = get_global_id(0);
-    if (p >= pixels) return;
-    const uint first = pixel_rows[2 * p], count = pixel_rows[2 * p + 1];
-    float r = 0.0f, g = 0.0f, b = 0.0f, cov = 0.0f;
-    for (uint i = first; i < first + count; i++) {
-        float4 v = row_out[i];
-        r = r + v.x;
-        g = g + v.y;
-        b = b + v.z;
-        cov = cov + row_factor[i].w;
-    }
-    if (has_background) {
-        float w = max(0.0f, 1.0f - cov);
-        r = r + w * background[3 * p];
-        g = g + w * background[3 * p + 1];
-        b = b + w * background[3 * p + 2];
-    }
-    out[3 * p] = r;
-    out[3 * p + 1] = g;
-    out[3 * p + 2] = b;
+    if (p < pixels)
+        wl_resolve_pixel(p, pixel_rows, row_out, row_factor, background, has_background, out);
+}
+
+/* The pixels the product kernels leave (lib/relight.c, build_finish): those without rows and
+ * those whose rows straddle two tiles. */
+__kernel void wl_relight_resolve_list(__global const uint *list, const uint count,
+                                      __global const uint *pixel_rows,
+                                      __global const float4 *row_out,
+                                      __global const float4 *row_factor,
+                                      __global const float *background, const uint has_background,
+                                      __global float *out)
+{
+    const uint i = get_global_id(0);
+    if (i < count)
+        wl_resolve_pixel(list[i], pixel_rows, row_out, row_factor, background, has_background, out);
 }

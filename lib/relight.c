@@ -13,6 +13,7 @@
 
 #include <stddef.h>
 
+#include "bytes.h"
 #include "wl_internal.h"
 #include "wlt.h"
 
@@ -29,6 +30,10 @@ struct wl_transport_t {
     uint64_t last_payload, last_rows_bytes;
     cl_mem tiles_dir, blocks, row_factor, pixel_rows, row_out, touched, background, out;
     cl_mem rank;               /* tiles x rank_words {bits, count below}, or a dummy */
+    cl_mem row_end, leftover;  /* per row: its pixel if it ends a pixel that lies in its tile (the
+                                  product kernel writes that pixel), else a WL_ROW_* mark; the
+                                  pixels left to the resolve (no rows, or rows in two tiles) */
+    size_t leftover_count;
     cl_uint rank_words;        /* 0: no rank table (the kernel searches the column lists) */
     void *blocks_host;         /* CPU devices: the host memory behind `blocks` (see upload) */
     size_t blocks_host_bytes;
@@ -41,7 +46,8 @@ void wl_transport_release(wl_transport t)
 {
     if (!t) return;
     cl_mem m[] = {t->tiles_dir, t->blocks, t->row_factor, t->pixel_rows,
-                  t->row_out, t->touched, t->background, t->out, t->rank};
+                  t->row_out, t->touched, t->background, t->out, t->rank,
+                  t->row_end, t->leftover};
     for (size_t i = 0; i < sizeof m / sizeof m[0]; i++) wl_mem_free(m[i]);
     if (t->blocks_host) munmap(t->blocks_host, t->blocks_host_bytes);
     free(t->importance);
@@ -131,6 +137,48 @@ static wl_result build_rank(wl_transport t, const wl_wlt_view *v, const char *pa
     return res;
 }
 
+/* Which pixels the product kernels finish themselves (kernels/relight.cl, wl_tile_finish): a pixel
+ * whose rows all lie in one tile is summed there, from the tile's accumulators, by its last row;
+ * its rows never go through row_out and the resolve does not read them again. The rest (pixels
+ * without rows, showing the background, and the few whose rows straddle two tiles) are left to
+ * wl_relight_resolve_list. The bits are the same either way; WAVELIGHT_RELIGHT_FUSE=0 leaves every
+ * pixel to the resolve (test_relight compares). */
+#define WL_ROW_STRADDLES 0xffffffffu
+#define WL_ROW_INNER 0xfffffffeu
+
+static wl_result build_finish(wl_transport t, const wl_wlt_view *v, const char *path)
+{
+    wl_context ctx = t->ctx;
+    const char *env = getenv("WAVELIGHT_RELIGHT_FUSE");
+    const int fuse = !env || strcmp(env, "0") != 0;
+    const size_t rows = t->rows, tr = t->meta.tile_rows ? t->meta.tile_rows : 1;
+    uint32_t *end = malloc((rows ? rows : 1) * sizeof *end);
+    uint32_t *left = malloc((t->pixels ? t->pixels : 1) * sizeof *left);
+    if (!end || !left) {
+        free(end);
+        free(left);
+        return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
+    }
+    size_t nleft = 0;
+    for (size_t r = 0; r < rows; r++) end[r] = WL_ROW_STRADDLES;
+    for (size_t p = 0; p < t->pixels; p++) {
+        const uint32_t first = wl_get32(v->pixels_data, 8 * p), count = wl_get32(v->pixels_data, 8 * p + 4);
+        const int one_tile = count && (first / tr) == ((size_t)first + count - 1) / tr;
+        if (!fuse || !one_tile) {
+            left[nleft++] = (uint32_t)p;
+            continue;
+        }
+        for (uint32_t i = first; i + 1 < first + count; i++) end[i] = WL_ROW_INNER;
+        end[first + count - 1] = (uint32_t)p;
+    }
+    t->leftover_count = nleft;
+    wl_result res = alloc_upload(ctx, rows * sizeof *end, end, &t->row_end);
+    if (res == WL_OK) res = alloc_upload(ctx, nleft * sizeof *left, left, &t->leftover);
+    free(end);
+    free(left);
+    return res;
+}
+
 static wl_result upload(wl_transport t, const wl_wlt_view *v, const char *path)
 {
     wl_context ctx = t->ctx;
@@ -159,6 +207,7 @@ static wl_result upload(wl_transport t, const wl_wlt_view *v, const char *path)
     WL_CHECK(alloc_upload(ctx, v->sec_bytes[WL_WLT_SEC_TILES], v->tiles_data, &t->tiles_dir));
     WL_CHECK(alloc_blocks(t, v->blocks_data, (size_t)big, path));
     WL_CHECK(build_rank(t, v, path));
+    WL_CHECK(build_finish(t, v, path));
     WL_CHECK(alloc_upload(ctx, v->sec_bytes[WL_WLT_SEC_PIXELS], v->pixels_data, &t->pixel_rows));
     WL_CHECK(alloc_upload(ctx, rows * 4 * sizeof(float), NULL, &t->row_out));
     WL_CHECK(alloc_upload(ctx, t->tiles * 2 * sizeof(cl_uint), NULL, &t->touched));
@@ -321,22 +370,26 @@ static wl_result relight_run(wl_transport t, wl_lighting l, cl_mem bg, cl_mem ou
     cl_kernel kt, kr;
     size_t local;
     WL_CHECK(tile_kernel(ctx, &kt, &local));
-    WL_CHECK(wl_get_kernel(ctx, "relight", "wl_relight_resolve", &kr));
+    WL_CHECK(wl_get_kernel(ctx, "relight", "wl_relight_resolve_list", &kr));
     double t0 = 0, t1 = 0, t2 = 0;
     if (stats) {
         WL_CHECK(wl_finish(ctx));
         t0 = wl_now();
     }
+    cl_uint has_bg = bg != NULL;
+    cl_mem bgm = bg ? bg : t->row_out; /* unread without a background */
     if (t->tiles) {
         cl_uint wide = t->index_bytes == 4, tr = t->meta.tile_rows, rows = (cl_uint)t->rows,
                 sc = (cl_uint)count;
         cl_uint padded = (tr + WL_WLT_SLAB_ROWS - 1) / WL_WLT_SLAB_ROWS * WL_WLT_SLAB_ROWS;
-        WL_CHECK(wl_set_args(ctx, kt, "wl_relight_tiles", 14, sizeof(cl_mem), &t->tiles_dir,
+        WL_CHECK(wl_set_args(ctx, kt, "wl_relight_tiles", 19, sizeof(cl_mem), &t->tiles_dir,
                              sizeof(cl_mem), &t->blocks, sizeof wide, &wide, sizeof tr, &tr,
                              sizeof rows, &rows, sizeof(cl_mem), &sel_index, sizeof(cl_mem),
                              &sel_rgb, sizeof sc, &sc, sizeof(cl_mem), &t->row_factor,
                              sizeof(cl_mem), &t->row_out, sizeof(cl_mem), &t->touched,
                              sizeof(cl_mem), &t->rank, sizeof t->rank_words, &t->rank_words,
+                             sizeof(cl_mem), &t->row_end, sizeof(cl_mem), &t->pixel_rows,
+                             sizeof(cl_mem), &bgm, sizeof has_bg, &has_bg, sizeof(cl_mem), &out,
                              3 * (size_t)padded * sizeof(float), (const void *)NULL));
         WL_CHECK(wl_launch_1d(ctx, kt, t->tiles * local, local));
     }
@@ -344,13 +397,14 @@ static wl_result relight_run(wl_transport t, wl_lighting l, cl_mem bg, cl_mem ou
         WL_CHECK(wl_finish(ctx));
         t1 = wl_now();
     }
-    cl_uint has_bg = bg != NULL, pixels = (cl_uint)t->pixels;
-    cl_mem bgm = bg ? bg : t->row_out;
-    WL_CHECK(wl_set_args(ctx, kr, "wl_relight_resolve", 7, sizeof(cl_mem), &t->pixel_rows,
-                         sizeof(cl_mem), &t->row_out, sizeof(cl_mem), &t->row_factor,
-                         sizeof(cl_mem), &bgm, sizeof has_bg, &has_bg, sizeof pixels, &pixels,
-                         sizeof(cl_mem), &out));
-    WL_CHECK(wl_launch_1d(ctx, kr, t->pixels, 0));
+    if (t->leftover_count) {
+        cl_uint n = (cl_uint)t->leftover_count;
+        WL_CHECK(wl_set_args(ctx, kr, "wl_relight_resolve_list", 8, sizeof(cl_mem), &t->leftover,
+                             sizeof n, &n, sizeof(cl_mem), &t->pixel_rows, sizeof(cl_mem),
+                             &t->row_out, sizeof(cl_mem), &t->row_factor, sizeof(cl_mem), &bgm,
+                             sizeof has_bg, &has_bg, sizeof(cl_mem), &out));
+        WL_CHECK(wl_launch_1d(ctx, kr, t->leftover_count, 0));
+    }
     if (stats) {
         WL_CHECK(wl_finish(ctx));
         t2 = wl_now();

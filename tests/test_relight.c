@@ -427,6 +427,46 @@ static void test_image(wl_context ctx)
         wl_transport_release(t2);
     }
     unsetenv("WAVELIGHT_RELIGHT_RANK");
+    /* Pixels finished by the product kernels or all left to the resolve (WAVELIGHT_RELIGHT_FUSE),
+     * in tiles of 16 rows and of 13 (where the two-row pixel of line 8, rows 168 and 169, straddles
+     * two tiles and goes through the resolve): the same bits every way, both kernels. */
+    {
+        size_t straddle = 0, first = 0;
+        for (size_t r = 1; r <= s.rows; r++)
+            if (r == s.rows || s.info[r].pixel != s.info[first].pixel) {
+                straddle += first / 13 != (r - 1) / 13;
+                first = r;
+            }
+        CHECK(straddle > 0);
+        char path13[640];
+        snprintf(path13, sizeof path13, "%s/image13.wlt", dir);
+        synth_write(ctx, &s, path13, eps, 13, 37);
+        stored st13;
+        stored_read(path13, &st13);
+        for (int fuse = 0; fuse < 2; fuse++)
+            for (int tiles13 = 0; tiles13 < 2; tiles13++) {
+                setenv("WAVELIGHT_RELIGHT_FUSE", fuse ? "1" : "0", 1);
+                wl_transport t2 = NULL;
+                CHECK_OK(ctx, wl_transport_load(ctx, tiles13 ? path13 : path, &t2));
+                for (size_t q = 0; q < 2; q++)
+                    for (size_t kern = 0; kern < 2; kern++) {
+                        setenv("WAVELIGHT_RELIGHT_KERNEL", kernels[kern], 1);
+                        setenv("WAVELIGHT_LOCAL_SIZE", sizes[kern ? 2 : 1], 1);
+                        frame(ctx, t, l, &s, &st, kk[q], 1, img, ref);
+                        frame(ctx, t2, l, &s, tiles13 ? &st13 : &st, kk[q], 1, img2, ref);
+                        CHECK(memcmp(img, img2, vals * sizeof *img) == 0);
+                        frame(ctx, t, l, &s, &st, kk[q], 0, img, ref); /* no background */
+                        frame(ctx, t2, l, &s, tiles13 ? &st13 : &st, kk[q], 0, img2, ref);
+                        CHECK(memcmp(img, img2, vals * sizeof *img) == 0);
+                    }
+                unsetenv("WAVELIGHT_RELIGHT_KERNEL");
+                unsetenv("WAVELIGHT_LOCAL_SIZE");
+                wl_transport_release(t2);
+            }
+        unsetenv("WAVELIGHT_RELIGHT_FUSE");
+        stored_free(&st13);
+        frame(ctx, t, l, &s, &st, kk[1], 1, img, ref); /* the frame the next check repeats */
+    }
 
     /* device buffers */
     wl_buffer bgb = NULL, outb = NULL;

@@ -7,5 +7,8 @@ wl_add_internal_test(test_relight SOURCES test_relight.c LABELS wlt TIMEOUT 900)
 # Relight timing on a synthetic transport (not a test: run it by hand, see docs/TRANSPORT.md).
 add_executable(bench_relight_synthetic bench_relight_synthetic.c)
 wl_link_internals(bench_relight_synthetic)
+# The same coefficients in another slab rule or tile size (a layout measurement, run by hand).
+add_executable(wlt_retile wlt_retile.c)
+wl_link_internals(wlt_retile)
 
 include(fuzz/fuzz.cmake)

@@ -446,11 +446,12 @@ typedef struct wl_relight_stats {
     size_t size;           /* sizeof(wl_relight_stats), set by the caller */
     size_t terms;          /* lighting coefficients used */
     uint64_t nnz_touched;  /* transport entries streamed by the product */
-    double product_ms;     /* the sparse product kernel */
-    double resolve_ms;     /* rows to pixels, background */
+    double product_ms;     /* the sparse product kernel (it also writes the pixels one tile holds) */
+    double resolve_ms;     /* the pixels the product leaves: background only, or rows in two
+                              tiles (the product writes the others) */
     double total_ms;       /* the whole call, transfers included */
     uint64_t bytes_streamed; /* by the product: slabs, entries and matched column descriptors,
-                                row factors read and row sums written */
+                                row factors read, and the pixels or row sums written */
 } wl_relight_stats;
 
 /* One frame: the product of t with the last selection of l (same context and cube size; k = 6 n^2

@@ -34,6 +34,7 @@ struct wl_transport_t {
                                   product kernel writes that pixel), else a WL_ROW_* mark; the
                                   pixels left to the resolve (no rows, or rows in two tiles) */
     size_t leftover_count;
+    size_t fused_pixels, straddle_rows; /* pixels the product kernels write; rows through row_out */
     cl_uint rank_words;        /* 0: no rank table (the kernel searches the column lists) */
     void *blocks_host;         /* CPU devices: the host memory behind `blocks` (see upload) */
     size_t blocks_host_bytes;
@@ -170,8 +171,10 @@ static wl_result build_finish(wl_transport t, const wl_wlt_view *v, const char *
         }
         for (uint32_t i = first; i + 1 < first + count; i++) end[i] = WL_ROW_INNER;
         end[first + count - 1] = (uint32_t)p;
+        t->fused_pixels++;
     }
     t->leftover_count = nleft;
+    for (size_t r = 0; r < rows; r++) t->straddle_rows += end[r] == WL_ROW_STRADDLES;
     wl_result res = alloc_upload(ctx, rows * sizeof *end, end, &t->row_end);
     if (res == WL_OK) res = alloc_upload(ctx, nleft * sizeof *left, left, &t->leftover);
     free(end);
@@ -418,7 +421,11 @@ static wl_result relight_run(wl_transport t, wl_lighting l, cl_mem bg, cl_mem ou
             }
         }
         t->last_payload = payload;
-        t->last_rows_bytes = (uint64_t)t->rows * 32; /* row factors in, row sums out */
+        /* The product kernels' row traffic: per row its factor (16 bytes) and mark (4); per pixel
+         * they finish its row range (8), background (12) and value (12); per row of a pixel
+         * across two tiles its sum (16). */
+        t->last_rows_bytes = (uint64_t)t->rows * 20 + (uint64_t)t->fused_pixels * (bg ? 32 : 20) +
+                             (uint64_t)t->straddle_rows * 16;
         stats->terms = count;
         stats->nnz_touched = touched;
         stats->product_ms = 1e3 * (t1 - t0);

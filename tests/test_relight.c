@@ -10,7 +10,6 @@
 #include "wl_test.h"
 #include "wlt.h"
 
-#define WL_PI_TEST 3.14159265358979323846
 
 static char dir[512];
 
@@ -22,24 +21,6 @@ typedef struct synth {
     double *bg;            /* pixels x 3 */
     float *bgf;
 } synth;
-
-/* Transport of a receiver with normal nrm: clamped cosine plus a glossy lobe, blocked by a disc
- * occluder around occ (a sharp visibility edge), already times the texel solid angle. */
-static void make_row(unsigned n, const double nrm[3], const double occ[3], double occ_cos,
-                     double gloss, double *row)
-{
-    size_t t = 0;
-    for (unsigned f = 0; f < 6; f++)
-        for (unsigned j = 0; j < n; j++)
-            for (unsigned i = 0; i < n; i++, t++) {
-                double d[3];
-                wl_cube_texel_dir(n, f, i, j, 0.5, 0.5, d);
-                double c = d[0] * nrm[0] + d[1] * nrm[1] + d[2] * nrm[2];
-                double o = d[0] * occ[0] + d[1] * occ[1] + d[2] * occ[2];
-                double lobe = c > 0 ? c / WL_PI_TEST + gloss * pow(c, 24.0) : 0.0;
-                row[t] = o > occ_cos ? 0.0 : lobe * wl_cube_texel_solid_angle(n, i, j);
-            }
-}
 
 static void normalize3(double v[3])
 {
@@ -76,7 +57,7 @@ static void synth_make(synth *s, unsigned n, unsigned width, unsigned height, un
                 double nrm[3] = {u, 1.0, v + 0.3 * r}, occ[3] = {0.8, 0.5, -0.3 + v};
                 normalize3(nrm);
                 normalize3(occ);
-                make_row(n, nrm, occ, 0.9 - 0.2 * u, r ? 0.0 : 2.0, s->T + row * s->N);
+                wl_test_lobe_row(n, nrm, occ, 0.9 - 0.2 * u, r ? 0.0 : 2.0, s->T + row * s->N, NULL);
                 if (x == width - 1 && y == 1) memset(s->T + row * s->N, 0, s->N * sizeof *s->T);
                 wl_wlt_row_info *in = &s->info[row];
                 in->pixel = (uint32_t)p;

@@ -15,7 +15,6 @@
 #include "wl_internal.h"
 #include "wlt.h"
 
-#define PI_D 3.14159265358979323846
 #define TINY_EXP (-40) /* the tiny rows are 2^-40 times a regular row */
 
 static wl_context ctx;
@@ -38,24 +37,6 @@ static void unit3(double v[3])
 {
     double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
     for (int k = 0; k < 3; k++) v[k] /= l;
-}
-
-/* A diffuse + glossy receiver with normal nrm, cut by a disc occluder around occ (a sharp edge),
- * times the texel solid angle. */
-static void lobe_row(unsigned n, const double nrm[3], const double occ[3], double occ_cos,
-                     double gloss, float *row)
-{
-    size_t t = 0;
-    for (unsigned f = 0; f < 6; f++)
-        for (unsigned j = 0; j < n; j++)
-            for (unsigned i = 0; i < n; i++, t++) {
-                double d[3];
-                wl_cube_texel_dir(n, f, i, j, 0.5, 0.5, d);
-                double c = d[0] * nrm[0] + d[1] * nrm[1] + d[2] * nrm[2];
-                double o = d[0] * occ[0] + d[1] * occ[1] + d[2] * occ[2];
-                double v = c > 0 ? c / PI_D + gloss * pow(c, 24.0) : 0.0;
-                row[t] = (float)(o > occ_cos ? 0.0 : v * wl_cube_texel_solid_angle(n, i, j));
-            }
 }
 
 /* The direction of the suns of the environments (stab_sun_texel: face centre of +Z). */
@@ -106,14 +87,14 @@ static void synth_make(synth *s, unsigned n, unsigned width, unsigned height)
                 unit3(p3);
                 for (int k = 0; k < 3; k++) nrm[k] = p3[k] + 1.745e-4 * sun[k];
                 unit3(nrm);
-                lobe_row(n, nrm, occ, 2.0, 1.0, row); /* no occluder */
+                wl_test_lobe_row(n, nrm, occ, 2.0, 1.0, NULL, row); /* no occluder */
                 break;
             }
             case ROW_EDGE:
             case ROW_CORNER: {
                 double e[3] = {1.0, 1.0, kind == ROW_CORNER ? 1.0 : 0.0};
                 unit3(e);
-                lobe_row(n, e, occ, 0.95, 0.5, row);
+                wl_test_lobe_row(n, e, occ, 0.95, 0.5, NULL, row);
                 break;
             }
             case ROW_OCCLUDED: break; /* all zero */
@@ -122,7 +103,7 @@ static void synth_make(synth *s, unsigned n, unsigned width, unsigned height)
                 s->twin[r] = last_lobe;
                 break;
             case ROW_RANGE:
-                lobe_row(n, nrm, occ, 0.8, 0.0, row);
+                wl_test_lobe_row(n, nrm, occ, 0.8, 0.0, NULL, row);
                 /* the shadowed texels keep 1e-8 of the row's largest value */
                 {
                     float mx = 0;
@@ -132,7 +113,7 @@ static void synth_make(synth *s, unsigned n, unsigned width, unsigned height)
                 }
                 break;
             case ROW_SINGLE: row[stab_sun_texel(STAB_ENV_SUN_CENTRE, n)] = 0.02f; break;
-            default: lobe_row(n, nrm, occ, 0.9 - 0.1 * u, q ? 0.0 : 2.0, row); last_lobe = (int)r;
+            default: wl_test_lobe_row(n, nrm, occ, 0.9 - 0.1 * u, q ? 0.0 : 2.0, NULL, row); last_lobe = (int)r;
             }
             s->kind[r] = kind;
             wl_wlt_row_info *in = &s->info[r];

@@ -84,6 +84,28 @@ static inline double wl_test_rand(unsigned long long *state)
 
 /* The whole file at path (free() it), *size its length; NULL and *size = 0 when it cannot be
  * opened or read whole. */
+/* A transport row shaped like a real one, already times the texel solid angle: a receiver with
+ * unit normal nrm, clamped cosine / pi plus gloss x cos^24, cut by a disc occluder of the texels
+ * whose direction d has d . occ > occ_cos (a sharp visibility edge). Written as doubles to row_d
+ * or, rounded once, as floats to row_f (the other NULL). */
+static inline void wl_test_lobe_row(unsigned n, const double nrm[3], const double occ[3],
+                                    double occ_cos, double gloss, double *row_d, float *row_f)
+{
+    size_t t = 0;
+    for (unsigned f = 0; f < 6; f++)
+        for (unsigned j = 0; j < n; j++)
+            for (unsigned i = 0; i < n; i++, t++) {
+                double d[3];
+                wl_cube_texel_dir(n, f, i, j, 0.5, 0.5, d);
+                double c = d[0] * nrm[0] + d[1] * nrm[1] + d[2] * nrm[2];
+                double o = d[0] * occ[0] + d[1] * occ[1] + d[2] * occ[2];
+                double lobe = c > 0 ? c / 3.14159265358979323846 + gloss * pow(c, 24.0) : 0.0;
+                double v = o > occ_cos ? 0.0 : lobe * wl_cube_texel_solid_angle(n, i, j);
+                if (row_d) row_d[t] = v;
+                else row_f[t] = (float)v;
+            }
+}
+
 static inline uint8_t *wl_test_read_file(const char *path, size_t *size)
 {
     *size = 0;

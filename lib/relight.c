@@ -113,17 +113,13 @@ static wl_result build_rank(wl_transport t, const wl_wlt_view *v, const char *pa
     }
     uint32_t *r = calloc(t->tiles * words * 2, sizeof *r);
     if (!r) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
-    for (size_t i = 0; i < t->tiles; i++) {
-        uint64_t off;
-        uint32_t nc;
-        memcpy(&off, v->tiles_data + 16 * i, 8);
-        memcpy(&nc, v->tiles_data + 16 * i + 8, 4);
-        const uint8_t *cols = v->blocks_data + off;
+    for (uint32_t i = 0; i < t->tiles; i++) {
+        wl_wlt_tile tl;
+        wl_wlt_tile_get(v, i, &tl);
         uint32_t *w = r + 2 * words * i;
-        for (uint32_t c = 0; c < nc; c++) {
-            uint32_t j;
-            if (t->index_bytes == 4) memcpy(&j, cols + 4 * (size_t)c, 4);
-            else j = (uint32_t)cols[2 * (size_t)c] | (uint32_t)cols[2 * (size_t)c + 1] << 8;
+        for (uint32_t c = 0; c < tl.columns; c++) {
+            uint32_t j, b, e;
+            wl_wlt_tile_column(&tl, c, &j, &b, &e);
             w[2 * (j / 32)] |= 1u << (j % 32); /* the parser checked j < N, ascending */
         }
         uint32_t below = 0;

@@ -2,6 +2,8 @@
 # is a C++ API. Kernels from kernels/ are compiled in as byte arrays.
 add_library(wavelight SHARED
   context.c
+  camera.c
+  miss.c
   buffer.c
   mapped_file.c
   diag.c

@@ -90,6 +90,16 @@ extern "C" wl_result wl_image_read_rgb(wl_context ctx, const char *path, float *
                        path, nch);
     }
     size_t w = (size_t)spec.width, h = (size_t)spec.height;
+    // A header is a few hundred bytes and can claim any size: refuse what would not fit before
+    // OpenImageIO or we allocate for it (docs/RELIABILITY.md).
+    if (w > WL_IMAGE_MAX_SIDE || h > WL_IMAGE_MAX_SIDE || w * h > WL_IMAGE_MAX_PIXELS) {
+        in->close();
+        collect_errors(in->geterror());
+        return wl_fail(ctx, WL_ERROR_BAD_DATA,
+                       "%s: its header claims %zux%zu pixels, more than this library reads (%u per "
+                       "side, %u pixels in all)", path, w, h, (unsigned)WL_IMAGE_MAX_SIDE,
+                       (unsigned)WL_IMAGE_MAX_PIXELS);
+    }
     std::vector<float> buf;
     try {
         buf.resize(w * h * (size_t)nch);

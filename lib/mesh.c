@@ -53,6 +53,76 @@ wl_result wl_mesh_load_file_ordered(wl_context ctx, const char *path, wl_mesh *o
     return load_file(ctx, path, 1, out);
 }
 
+static unsigned ply_type_bytes(const char *t)
+{
+    static const struct { const char *name; unsigned bytes; } types[] = {
+        {"char", 1},  {"uchar", 1},  {"int8", 1},  {"uint8", 1},   {"short", 2},   {"ushort", 2},
+        {"int16", 2}, {"uint16", 2}, {"int", 4},   {"uint", 4},    {"int32", 4},   {"uint32", 4},
+        {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
+    for (size_t i = 0; i < sizeof types / sizeof types[0]; i++)
+        if (strcmp(t, types[i].name) == 0) return types[i].bytes;
+    return 0;
+}
+
+/* Assimp 5.2's PLY reader trusts the header's element counts: a header that declares far more
+ * elements than the file holds makes it allocate for them and, on some inputs, never return.
+ * So before Assimp sees a PLY, its header (which must end within its first 4 KiB) is read here
+ * and every element is charged the fewest bytes it can take (binary: its fixed properties and
+ * list counts; ASCII: two characters per value); the total must fit in the bytes after the
+ * header. NULL if it fits, else what is wrong, in why. */
+static const char *ply_header_problem(const char *head, uint64_t file_bytes, char *why,
+                                      size_t cap)
+{
+    const char *end = strstr(head, "end_header");
+    if (!end) return "PLY header without end_header in its first 4 KiB";
+    const char *format = strstr(head, "\nformat ascii");
+    int ascii = format && format < end; /* else binary, charged its larger sizes */
+    uint64_t need = 0, count = 0, per = 0;
+    int in_element = 0;
+    const char *line = head;
+    while (line < end) {
+        const char *nl = strchr(line, '\n');
+        size_t len = nl ? (size_t)(nl - line) : strlen(line);
+        char buf[256] = {0}, a[64] = {0}, b[64] = {0}, c[64] = {0}, d[64] = {0};
+        memcpy(buf, line, len < sizeof buf - 1 ? len : sizeof buf - 1);
+        int k = sscanf(buf, "%63s %63s %63s %63s", a, b, c, d);
+        if (k >= 1 && strcmp(a, "element") == 0) {
+            if (in_element) need += count * per;
+            char *e;
+            errno = 0;
+            count = k >= 3 ? strtoull(c, &e, 10) : 0;
+            if (k < 3 || *e || errno || count > UINT32_MAX) {
+                snprintf(why, cap, "PLY header: bad element line \"%.60s\"", buf);
+                return why;
+            }
+            per = 0;
+            in_element = 1;
+        } else if (k >= 1 && strcmp(a, "property") == 0 && in_element) {
+            unsigned bytes = strcmp(b, "list") == 0 ? ply_type_bytes(c) : ply_type_bytes(b);
+            if (!bytes) {
+                snprintf(why, cap, "PLY header: unknown property type in \"%.60s\"", buf);
+                return why;
+            }
+            per += ascii ? 2 : bytes;
+        }
+        if (!nl) break;
+        line = nl + 1;
+    }
+    if (in_element) need += count * per;
+    const char *data = end + strlen("end_header");
+    data += *data == '\r';
+    data += *data == '\n';
+    uint64_t body = file_bytes - (uint64_t)(data - head);
+    if (need > body) {
+        snprintf(why, cap,
+                 "its PLY header declares elements needing at least %llu bytes, but only "
+                 "%llu follow the header (truncated, or counts too large)",
+                 (unsigned long long)need, (unsigned long long)body);
+        return why;
+    }
+    return NULL;
+}
+
 static wl_result load_file(wl_context ctx, const char *path, int ordered, wl_mesh *out)
 {
     memset(out, 0, sizeof *out);
@@ -63,22 +133,48 @@ static wl_result load_file(wl_context ctx, const char *path, int ordered, wl_mes
      * (a guard on the header's framing, not a parse of the mesh). */
     char head[4097];
     size_t got = fread(head, 1, sizeof head - 1, f);
+    long file_bytes = fseek(f, 0, SEEK_END) == 0 ? ftell(f) : -1;
     fclose(f);
     head[got] = 0;
-    if (got >= 3 && memcmp(head, "ply", 3) == 0 && !strstr(head, "end_header"))
-        return wl_fail(ctx, WL_ERROR_BAD_DATA,
-                       "cannot read mesh file \"%s\": PLY header without end_header in its first "
-                       "4 KiB", path);
+    char why[256];
+    const char *bad = got >= 3 && memcmp(head, "ply", 3) == 0
+                          ? ply_header_problem(head, file_bytes < 0 ? got : (uint64_t)file_bytes, why,
+                                               sizeof why)
+                          : NULL;
+    if (bad) return wl_fail(ctx, WL_ERROR_BAD_DATA, "cannot read mesh file \"%s\": %s", path, bad);
 
     /* Triangulate like Mitsuba's loaders; join identical vertices because Mitsuba's OBJ loader
      * shares a vertex between faces that use the same (position, uv, normal) triple, which is what
      * its computed smooth normals average over. Degenerate triangles are left for us to count. */
-    /* Ordered: no post-processing at all, so Assimp keeps the file's vertices, unreferenced and
-     * repeated ones included, in the file's order (tested by test_vertex). */
-    const struct aiScene *sc = aiImportFile(
-        path, ordered ? 0u
-                      : aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
+    /* Ordered: no post-processing but validation, so Assimp keeps the file's vertices,
+     * unreferenced and repeated ones included, in the file's order (tested by test_vertex). */
+    /* Assimp's post-processing trusts what its importers made: a face naming a vertex past the
+     * end crashes it, and a face of no vertices (which a PLY list count of 0 makes) or primitive-type
+     * flags that disagree with the faces fail an assertion that aborts. So the import is validated
+     * first (ValidateDataStructure refuses the first), empty faces are refused here, the flags are
+     * recomputed from the faces, and only then do the other steps run. */
+    const struct aiScene *sc = aiImportFile(path, aiProcess_ValidateDataStructure);
     if (!sc)
+        return wl_fail(ctx, WL_ERROR_BAD_DATA, "cannot read mesh file \"%s\": %s", path,
+                       aiGetErrorString());
+    for (unsigned i = 0; i < sc->mNumMeshes; i++) {
+        struct aiMesh *am = sc->mMeshes[i]; /* Assimp's own scene, ours until released */
+        unsigned types = 0;
+        for (unsigned j = 0; j < am->mNumFaces; j++) {
+            unsigned k = am->mFaces[j].mNumIndices;
+            if (k == 0) { /* validation lets it through; triangulation then aborts */
+                aiReleaseImport(sc);
+                return wl_fail(ctx, WL_ERROR_BAD_DATA, "cannot read mesh file \"%s\": face %u of "
+                               "mesh %u has no vertices", path, j, i);
+            }
+            types |= k == 1 ? aiPrimitiveType_POINT : k == 2 ? aiPrimitiveType_LINE
+                     : k == 3 ? aiPrimitiveType_TRIANGLE : aiPrimitiveType_POLYGON;
+        }
+        am->mPrimitiveTypes = types;
+    }
+    if (!ordered &&
+        !(sc = aiApplyPostProcessing(sc, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                             aiProcess_SortByPType)))
         return wl_fail(ctx, WL_ERROR_BAD_DATA, "cannot read mesh file \"%s\": %s", path,
                        aiGetErrorString());
     if (ordered) {
@@ -86,11 +182,12 @@ static wl_result load_file(wl_context ctx, const char *path, int ordered, wl_mes
         for (unsigned i = 0; i < sc->mNumMeshes; i++)
             for (unsigned j = 0; j < sc->mMeshes[i]->mNumFaces; j++)
                 other += sc->mMeshes[i]->mFaces[j].mNumIndices != 3;
-        if (sc->mNumMeshes != 1 || other) {
+        unsigned meshes = sc->mNumMeshes;
+        if (meshes != 1 || other) {
             aiReleaseImport(sc);
             return wl_fail(ctx, WL_ERROR_BAD_DATA,
                            "mesh file \"%s\" is not one mesh of triangles (%u meshes, %u faces "
-                           "that are not triangles)", path, sc->mNumMeshes, other);
+                           "that are not triangles)", path, meshes, other);
         }
     }
 
@@ -506,11 +603,12 @@ wl_result wl_scene_append_mesh(struct wl_scene_t *s, const wl_mesh *m, const dou
             pos[3 * v + k] = (float)p[k];
             wpos[3 * v + k] = (double)pos[3 * v + k];
         }
-        if (!isfinite(pos[3 * v]) || !isfinite(pos[3 * v + 1]) || !isfinite(pos[3 * v + 2])) {
-            r = wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: vertex %zu is not finite in world space",
-                        what, v);
-            goto done;
-        }
+        for (int k = 0; k < 3; k++)
+            if (!(fabs(p[k]) <= WL_SCENE_COORD_MAX)) {
+                r = wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: vertex %zu is at %g, %g, %g in world "
+                            "space, outside +-%g", what, v, p[0], p[1], p[2], WL_SCENE_COORD_MAX);
+                goto done;
+            }
     }
 
     /* Zero-area triangles hold no surface: Embree would never hit them, and they would only

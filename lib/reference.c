@@ -263,49 +263,29 @@ wl_result wl_background_from_misses(wl_environment env, const char *miss_path, u
     wl_context ctx = env ? env->ctx : NULL;
     if (!env || !miss_path || !rgb_out)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_background_from_misses: NULL argument");
-    FILE *f = fopen(miss_path, "rb");
-    if (!f) return wl_fail(ctx, WL_ERROR_IO, "cannot open %s", miss_path);
-    size_t want = WL_MISS_HEADER_BYTES + (size_t)width * height * 8 + 4;
-    uint8_t *b = malloc(want + 1);
-    size_t got = b ? fread(b, 1, want + 1, f) : 0;
-    fclose(f);
-    if (!b) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory for %s", miss_path);
-    wl_result r = WL_OK;
-    if (got < WL_MISS_HEADER_BYTES || memcmp(b, WL_MISS_MAGIC, 8) != 0)
-        r = wl_fail(ctx, WL_ERROR_BAD_DATA, "%s is not a wavelight .miss file", miss_path);
-    else if (wl_get32(b, 8) != WL_MISS_VERSION)
-        r = wl_fail(ctx, WL_ERROR_UNSUPPORTED, "%s: version %u, this library reads %u", miss_path,
-                    wl_get32(b, 8), WL_MISS_VERSION);
-    else if (wl_get32(b, 12) != width || wl_get32(b, 16) != height)
+    const uint8_t *b;
+    size_t size;
+    WL_CHECK(wl_file_map(ctx, miss_path, &b, &size));
+    wl_miss_view mv;
+    wl_wlt_error e;
+    wl_result r = wl_miss_parse(b, size, &mv, &e);
+    if (r != WL_OK) r = wl_fail(ctx, r, "%s: %s", miss_path, e.message);
+    else if (mv.width != width || mv.height != height)
         r = wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s is for %ux%u pixels, not %ux%u", miss_path,
-                    wl_get32(b, 12), wl_get32(b, 16), width, height);
-    else if (got != want || wl_crc32(0, b, want - 4) != wl_get32(b, want - 4))
-        r = wl_fail(ctx, WL_ERROR_BAD_DATA, "%s is truncated or corrupted (size or checksum)",
-                    miss_path);
-    unsigned S = r == WL_OK ? wl_get32(b, 20) : 0;
-    if (r == WL_OK && (S < 1 || S > WL_MAX_SAMPLES))
-        r = wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: %u samples per pixel edge", miss_path, S);
+                    mv.width, mv.height, width, height);
     if (r != WL_OK) {
-        free(b);
+        wl_file_unmap(b, size);
         return r;
     }
     /* The precompute's camera, from the header: the same rays as wl_scene_camera_ray. */
-    wl_camera c;
-    size_t at = 32;
-    for (int k = 0; k < 16; k++, at += 8) c.to_world[k] = wl_getd(b, at);
-    c.fov_x = wl_getd(b, at);
-    c.near_clip = wl_getd(b, at + 8);
-    c.far_clip = wl_getd(b, at + 16);
-    c.principal_offset[0] = wl_getd(b, at + 24);
-    c.principal_offset[1] = wl_getd(b, at + 32);
-    c.width = width;
-    c.height = height;
+    const wl_camera c = mv.camera;
+    const unsigned S = mv.S;
     unsigned L = S * S;
     for (unsigned y = 0; y < height; y++)
         for (unsigned x = 0; x < width; x++) {
             size_t p = (size_t)y * width + x;
             uint64_t mask;
-            memcpy(&mask, b + WL_MISS_HEADER_BYTES + 8 * p, 8);
+            memcpy(&mask, mv.masks + 8 * p, 8);
             /* A pixel with no rows shows the environment through all of its samples. */
             uint64_t all = L == 64 ? ~0ull : (1ull << L) - 1;
             if (!mask) mask = all;
@@ -322,7 +302,7 @@ wl_result wl_background_from_misses(wl_environment env, const char *miss_path, u
             }
             for (int k = 0; k < 3; k++) rgb_out[3 * p + k] = (float)(acc[k] / count);
         }
-    free(b);
+    wl_file_unmap(b, size);
     return WL_OK;
 }
 

@@ -96,6 +96,7 @@ static const char *xattr(const xnode *n, const char *name)
 
 typedef struct param {
     char *name, *value;
+    size_t name_len, value_len;
 } param;
 
 /* Everything one load needs; errors are recorded on the context and stop the work. */
@@ -107,12 +108,14 @@ typedef struct loader {
     XML_Parser xp;
     xnode *root, *cur;
     param *params;
-    size_t nparams;
+    size_t nparams;       /* sorted by decreasing name length */
+    size_t expanded;      /* bytes of attribute values after substitution so far */
+    unsigned depth;       /* of the element being read */
     wl_result err;        /* first failure */
     double sphere_error;
     /* ids of every object element, for <ref> */
     const xnode **id_node;
-    size_t nid;
+    size_t nid, capid;
     /* materials already built, by the bsdf node they came from (NULL: the default) */
     const xnode **mat_node;
     int have_default;
@@ -149,76 +152,94 @@ static char *xstrdup(const char *s)
     return d;
 }
 
-/* Replaces every "$name" by its value, longest names first (Mitsuba sorts its parameter list by
- * decreasing length so that $ab is not eaten by $a). NULL with an error if a '$' is left. */
+/* Replaces every "$name" by its value in one pass: at each '$' the longest parameter name that
+ * follows it (Mitsuba sorts its parameter list by decreasing length so that $ab is not eaten by
+ * $a); inserted values are not scanned again. Parameter values are substituted when they are
+ * defined, so a document's expansion can grow geometrically (each <default> repeating the one
+ * before): the result is capped per value and per file (WL_SCENE_MAX_*_BYTES), and the matching
+ * work is linear in the value times the (capped) number of parameters. NULL with an error if a
+ * '$' names no parameter or a cap is reached. */
 static char *substitute(loader *L, const char *value, unsigned line)
 {
-    char *cur = xstrdup(value);
-    if (!cur || !strchr(cur, '$')) return cur;
-    size_t *order = malloc((L->nparams ? L->nparams : 1) * sizeof *order);
-    if (!order) {
-        free(cur);
-        return NULL;
+    if (!strchr(value, '$')) {
+        char *d = xstrdup(value);
+        if (!d) lfail(L, WL_ERROR_OUT_OF_MEMORY, line, "out of memory");
+        return d;
     }
-    for (size_t i = 0; i < L->nparams; i++) order[i] = i;
-    for (size_t i = 1; i < L->nparams; i++) /* insertion sort: stable, few entries */
-        for (size_t j = i; j > 0 && strlen(L->params[order[j]].name) >
-                                        strlen(L->params[order[j - 1]].name); j--) {
-            size_t t = order[j];
-            order[j] = order[j - 1];
-            order[j - 1] = t;
-        }
-    for (size_t oi = 0; oi < L->nparams && cur; oi++) {
-        const param *p = &L->params[order[oi]];
-        size_t nl = strlen(p->name), vl = strlen(p->value);
-        for (;;) {
-            char *hit = NULL;
-            for (char *q = strchr(cur, '$'); q; q = strchr(q + 1, '$'))
-                if (strncmp(q + 1, p->name, nl) == 0) {
-                    hit = q;
-                    break;
-                }
-            if (!hit) break;
-            size_t pre = (size_t)(hit - cur), post = strlen(hit + 1 + nl);
-            char *next = malloc(pre + vl + post + 1);
-            if (!next) {
-                free(cur);
-                cur = NULL;
-                break;
+    size_t cap = strlen(value) + 1, len = 0;
+    char *out = malloc(cap);
+    if (!out) return lfail(L, WL_ERROR_OUT_OF_MEMORY, line, "out of memory"), NULL;
+    for (const char *q = value; *q;) {
+        const char *piece = q;
+        size_t plen = 1;
+        if (*q == '$') {
+            const param *hit = NULL;
+            for (size_t i = 0; i < L->nparams && !hit; i++) /* sorted by decreasing name length */
+                if (strncmp(q + 1, L->params[i].name, L->params[i].name_len) == 0) hit = &L->params[i];
+            if (!hit) {
+                lfail(L, WL_ERROR_BAD_DATA, line, "undefined parameter in \"%.200s\" at \"%.40s\" (no "
+                      "<default> and no define)", value, q);
+                free(out);
+                return NULL;
             }
-            memcpy(next, cur, pre);
-            memcpy(next + pre, p->value, vl);
-            memcpy(next + pre + vl, hit + 1 + nl, post + 1);
-            free(cur);
-            cur = next;
-            /* A value holding "$name" itself would loop forever; Mitsuba replaces in one pass. */
-            if (strstr(p->value, "$")) break;
+            piece = hit->value;
+            plen = hit->value_len;
+            q += 1 + hit->name_len;
+        } else {
+            plen = strcspn(q, "$");
+            q += plen;
         }
+        if (len + plen >= WL_SCENE_MAX_VALUE_BYTES ||
+            L->expanded + len + plen >= WL_SCENE_MAX_EXPANDED_BYTES) {
+            lfail(L, WL_ERROR_BAD_DATA, line, "$parameter substitution makes %s longer than %u bytes "
+                  "(a parameter expansion bomb?)", len + plen >= WL_SCENE_MAX_VALUE_BYTES ?
+                  "an attribute value" : "the file's attributes", len + plen >=
+                  WL_SCENE_MAX_VALUE_BYTES ? WL_SCENE_MAX_VALUE_BYTES : WL_SCENE_MAX_EXPANDED_BYTES);
+            free(out);
+            return NULL;
+        }
+        if (len + plen + 1 > cap) {
+            while (len + plen + 1 > cap) cap *= 2;
+            char *grown = realloc(out, cap);
+            if (!grown) {
+                free(out);
+                return lfail(L, WL_ERROR_OUT_OF_MEMORY, line, "out of memory"), NULL;
+            }
+            out = grown;
+        }
+        memcpy(out + len, piece, plen);
+        len += plen;
     }
-    free(order);
-    if (cur && strchr(cur, '$')) {
-        lfail(L, WL_ERROR_BAD_DATA, line, "undefined parameter(s) in \"%s\" (no <default> and no "
-              "define)", cur);
-        free(cur);
-        return NULL;
-    }
-    return cur;
+    out[len] = 0;
+    L->expanded += len;
+    return out;
 }
 
-static int add_param(loader *L, const char *name, const char *value)
+/* Keeps L->params sorted by decreasing name length (stable), as substitute wants. */
+static int add_param(loader *L, const char *name, const char *value, unsigned line)
 {
     for (size_t i = 0; i < L->nparams; i++)
         if (strcmp(L->params[i].name, name) == 0) return 1; /* the first definition wins */
-    param *np = realloc(L->params, (L->nparams + 1) * sizeof *np);
-    if (!np) return 0;
-    L->params = np;
-    np[L->nparams].name = xstrdup(name);
-    np[L->nparams].value = xstrdup(value);
-    if (!np[L->nparams].name || !np[L->nparams].value) {
-        free(np[L->nparams].name);
-        free(np[L->nparams].value);
+    if (L->nparams == WL_SCENE_MAX_PARAMS) {
+        lfail(L, WL_ERROR_BAD_DATA, line, "more than %d parameters (<default> and defines)",
+              WL_SCENE_MAX_PARAMS);
         return 0;
     }
+    param *np = realloc(L->params, (L->nparams + 1) * sizeof *np);
+    if (!np) return lfail(L, WL_ERROR_OUT_OF_MEMORY, line, "out of memory"), 0;
+    L->params = np;
+    param p = {xstrdup(name), xstrdup(value), strlen(name), strlen(value)};
+    if (!p.name || !p.value) {
+        free(p.name);
+        free(p.value);
+        return lfail(L, WL_ERROR_OUT_OF_MEMORY, line, "out of memory"), 0;
+    }
+    size_t at = L->nparams;
+    while (at > 0 && np[at - 1].name_len < p.name_len) {
+        np[at] = np[at - 1];
+        at--;
+    }
+    np[at] = p;
     L->nparams++;
     return 1;
 }
@@ -228,6 +249,12 @@ static void XMLCALL on_start(void *ud, const XML_Char *tag, const XML_Char **att
     loader *L = ud;
     if (L->err != WL_OK) return;
     unsigned line = (unsigned)XML_GetCurrentLineNumber(L->xp);
+    /* Every walk of the tree recurses once per level: the depth is capped where it is built. */
+    if (L->depth >= WL_SCENE_MAX_DEPTH) {
+        lfail(L, WL_ERROR_BAD_DATA, line, "elements are nested more than %d deep", WL_SCENE_MAX_DEPTH);
+        XML_StopParser(L->xp, XML_FALSE);
+        return;
+    }
     xnode *n = calloc(1, sizeof *n);
     size_t na = 0;
     while (atts[2 * na]) na++;
@@ -261,7 +288,7 @@ static void XMLCALL on_start(void *ud, const XML_Char *tag, const XML_Char **att
             XML_StopParser(L->xp, XML_FALSE);
             return;
         }
-        if (!add_param(L, name, value)) {
+        if (!add_param(L, name, value, line)) {
             xnode_free(n);
             lfail(L, WL_ERROR_OUT_OF_MEMORY, line, "out of memory");
             XML_StopParser(L->xp, XML_FALSE);
@@ -288,6 +315,7 @@ static void XMLCALL on_start(void *ud, const XML_Char *tag, const XML_Char **att
         p->kid[p->nkid++] = n;
     }
     L->cur = n;
+    L->depth++;
 }
 
 static void XMLCALL on_end(void *ud, const XML_Char *tag)
@@ -296,6 +324,7 @@ static void XMLCALL on_end(void *ud, const XML_Char *tag)
     (void)tag;
     if (L->err != WL_OK || !L->cur) return;
     L->cur = L->cur->parent;
+    L->depth--;
 }
 
 static void XMLCALL on_text(void *ud, const XML_Char *s, int len)
@@ -807,8 +836,11 @@ static int get_int(loader *L, plugin *pl, const char *name, long *out)
     prop *p = find_prop(pl, name);
     if (!p) return 1;
     p->used = 1;
-    if (p->kind != P_INTEGER || p->v[0] < LONG_MIN || p->v[0] > LONG_MAX)
-        return kind_error(L, pl, p, "an <integer>");
+    if (p->kind != P_INTEGER) return kind_error(L, pl, p, "an <integer>");
+    /* (double)LONG_MAX rounds up to 2^63, so the upper bound is exclusive. */
+    if (!(p->v[0] >= (double)LONG_MIN && p->v[0] < -(double)LONG_MIN))
+        return lfail(L, WL_ERROR_BAD_DATA, p->node->line, "integer \"%s\" = %g of <%s type=\"%s\"> "
+                     "is out of range", p->name, p->v[0], pl->node->tag, pl->type), 0;
     *out = (long)p->v[0];
     return 1;
 }
@@ -895,27 +927,55 @@ static int check_unused(loader *L, plugin *pl)
     return 1;
 }
 
+static int cmp_id_node(const void *pa, const void *pb)
+{
+    const xnode *a = *(const xnode *const *)pa, *b = *(const xnode *const *)pb;
+    int c = strcmp(xattr(a, "id"), xattr(b, "id"));
+    return c ? c : (a->line > b->line) - (a->line < b->line);
+}
+
+/* L->id_node is sorted by id (collect_ids), so a look-up is a binary search. */
 static const xnode *find_id(loader *L, const char *id)
 {
-    for (size_t i = 0; i < L->nid; i++)
-        if (strcmp(xattr(L->id_node[i], "id"), id) == 0) return L->id_node[i];
+    size_t lo = 0, hi = L->nid;
+    while (lo < hi) {
+        size_t mid = lo + (hi - lo) / 2;
+        int c = strcmp(xattr(L->id_node[mid], "id"), id);
+        if (c == 0) return L->id_node[mid];
+        if (c < 0) lo = mid + 1;
+        else hi = mid;
+    }
     return NULL;
 }
 
-static int collect_ids(loader *L, const xnode *n)
+static int gather_ids(loader *L, const xnode *n)
 {
     if (is_object_tag(n->tag) && xattr(n, "id")) {
-        const xnode *prev = find_id(L, xattr(n, "id"));
-        if (prev)
-            return lfail(L, WL_ERROR_BAD_DATA, n->line, "<%s> has duplicate id \"%s\" (previous "
-                         "was at line %u)", n->tag, xattr(n, "id"), prev->line), 0;
-        const xnode **ni = realloc(L->id_node, (L->nid + 1) * sizeof *ni);
-        if (!ni) return lfail(L, WL_ERROR_OUT_OF_MEMORY, n->line, "out of memory"), 0;
-        L->id_node = ni;
-        ni[L->nid++] = n;
+        if (L->nid == L->capid) {
+            size_t cap = L->capid ? 2 * L->capid : 16;
+            const xnode **ni = realloc(L->id_node, cap * sizeof *ni);
+            if (!ni) return lfail(L, WL_ERROR_OUT_OF_MEMORY, n->line, "out of memory"), 0;
+            L->id_node = ni;
+            L->capid = cap;
+        }
+        L->id_node[L->nid++] = n;
     }
     for (size_t i = 0; i < n->nkid; i++)
-        if (!collect_ids(L, n->kid[i])) return 0;
+        if (!gather_ids(L, n->kid[i])) return 0;
+    return 1;
+}
+
+/* Every object id of the document, sorted, each once (sorting keeps a file of many ids linear
+ * times a logarithm rather than quadratic). */
+static int collect_ids(loader *L, const xnode *root)
+{
+    if (!gather_ids(L, root)) return 0;
+    if (L->nid > 1) qsort(L->id_node, L->nid, sizeof *L->id_node, cmp_id_node);
+    for (size_t i = 1; i < L->nid; i++)
+        if (strcmp(xattr(L->id_node[i], "id"), xattr(L->id_node[i - 1], "id")) == 0)
+            return lfail(L, WL_ERROR_BAD_DATA, L->id_node[i]->line, "<%s> has duplicate id \"%s\" "
+                         "(previous was at line %u)", L->id_node[i]->tag, xattr(L->id_node[i], "id"),
+                         L->id_node[i - 1]->line), 0;
     return 1;
 }
 
@@ -1254,25 +1314,15 @@ static wl_result read_sensor(loader *L, const xnode *n)
         ok = !lfail(L, WL_ERROR_BAD_DATA, n->line, "near_clip must be greater than zero");
     if (ok && !(nearc < farc))
         ok = !lfail(L, WL_ERROR_BAD_DATA, n->line, "near_clip must be smaller than far_clip");
-    if (ok) {
-        /* Transform::has_scale: rows of the 3x3 part orthonormal within 1e-3. */
-        const double *m = cam->to_world;
-        for (int i = 0; i < 3 && ok; i++)
-            for (int j = i; j < 3 && ok; j++) {
-                double d = m[4 * i] * m[4 * j] + m[4 * i + 1] * m[4 * j + 1] +
-                           m[4 * i + 2] * m[4 * j + 2];
-                if (fabs(d - (i == j)) > 1e-3 || m[12] != 0 || m[13] != 0 || m[14] != 0 ||
-                    m[15] != 1)
-                    ok = !lfail(L, WL_ERROR_BAD_DATA, n->line, "scale factors in the "
-                                "camera-to-world transformation are not allowed");
-            }
-    }
     ok = ok && check_unused(L, &pl);
     cam->fov_x = deg * WL_PI / 180.0;
     cam->near_clip = nearc;
     cam->far_clip = farc;
     cam->principal_offset[0] = ppx;
     cam->principal_offset[1] = ppy;
+    char why[256];
+    const char *bad = ok ? wl_camera_problem(cam, why, sizeof why) : NULL;
+    if (bad) ok = !lfail(L, WL_ERROR_BAD_DATA, n->line, "<sensor>: %s", bad);
     plugin_free(&pl);
     return ok ? WL_OK : L->err;
 }
@@ -1611,8 +1661,8 @@ wl_result wl_scene_load(wl_context ctx, const char *path, const wl_scene_options
     for (size_t i = 0; L.err == WL_OK && i < o.define_count; i++) {
         if (!o.defines[i].name || !o.defines[i].value || !*o.defines[i].name)
             lfail(&L, WL_ERROR_INVALID_ARGUMENT, 0, "define %zu has no name or value", i);
-        else if (!add_param(&L, o.defines[i].name, o.defines[i].value))
-            lfail(&L, WL_ERROR_OUT_OF_MEMORY, 0, "out of memory");
+        else
+            add_param(&L, o.defines[i].name, o.defines[i].value, 0);
     }
     if (L.err == WL_OK) parse_file(&L, path);
     if (L.err == WL_OK) read_scene(&L);
@@ -1719,24 +1769,4 @@ wl_result wl_scene_camera_ray(wl_scene s, double px, double py, double origin[3]
                        "wl_scene_camera_ray: NULL argument or non-finite position");
     wl_camera_ray(&s->camera, px, py, origin, dir);
     return WL_OK;
-}
-
-void wl_camera_ray(const wl_camera *c, double px, double py, double origin[3], double dir[3])
-{
-    /* perspective.cpp sample_ray: position_sample in [0,1]^2 (+ principal point offset) through
-     * sample_to_camera = inverse of sensor.h perspective_projection, i.e.
-     * scale(-0.5, -0.5 aspect, 1) * translate(-1, -1/aspect, 0) * perspective(fov_x): camera
-     * x = (1 - 2 sx) tan(fov_x / 2), y = (1 - 2 sy) tan(fov_x / 2) / aspect at z = 1. Hence
-     * film left (sx = 0) is camera +X, film top (sy = 0) is camera +Y. */
-    double aspect = (double)c->width / (double)c->height, t = tan(0.5 * c->fov_x);
-    double sx = px / c->width + c->principal_offset[0];
-    double sy = py / c->height + c->principal_offset[1];
-    double d[3] = {(1.0 - 2.0 * sx) * t, (1.0 - 2.0 * sy) * t / aspect, 1.0};
-    double len = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    for (int k = 0; k < 3; k++) d[k] /= len;
-    const double *m = c->to_world;
-    for (int r = 0; r < 3; r++) dir[r] = m[4 * r] * d[0] + m[4 * r + 1] * d[1] + m[4 * r + 2] * d[2];
-    /* The camera's rotation keeps dir unit; the ray starts on the near plane. */
-    double near_t = c->near_clip / d[2];
-    for (int r = 0; r < 3; r++) origin[r] = m[4 * r + 3] + dir[r] * near_t;
 }

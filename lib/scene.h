@@ -14,6 +14,17 @@
 extern "C" {
 #endif
 
+/* Limits on what a scene file may ask for (docs/RELIABILITY.md): each refused with a clear error
+ * before the work or memory it would cost. World-space coordinates and camera distances stay well
+ * inside Embree's valid range (|x| < 1.8e18 in float). */
+#define WL_SCENE_COORD_MAX 1e15
+#define WL_CAMERA_MAX_OFFSET 100.0           /* principal point offset, in films */
+#define WL_FILM_MAX 65536                    /* pixels per film side */
+#define WL_SCENE_MAX_DEPTH 64                /* element nesting */
+#define WL_SCENE_MAX_PARAMS 4096             /* <default>s and defines */
+#define WL_SCENE_MAX_VALUE_BYTES (1u << 20)  /* one attribute after $name substitution */
+#define WL_SCENE_MAX_EXPANDED_BYTES (64u << 20) /* all attributes of a file after substitution */
+
 /* Matrices are 4x4, row-major, acting on column vectors: p' = M p (Mitsuba's convention). */
 
 /* Mitsuba's "perspective" sensor. Camera space looks along +Z with +Y up and +X to the LEFT of
@@ -131,6 +142,11 @@ wl_result wl_scene_add_note(struct wl_scene_t *s, const char *fmt, ...)
 
 /* The camera ray of wl_scene_camera_ray for camera c: unit dir, origin on the near plane. */
 void wl_camera_ray(const wl_camera *c, double px, double py, double origin[3], double dir[3]);
+/* NULL if c is a camera every ray of which Embree accepts, else what is wrong (written to buf):
+ * finite values, a rigid camera-to-world, fov_x in (0, pi), a film of at most WL_FILM_MAX per
+ * side, 0 < near_clip < far_clip, principal offsets within +-WL_CAMERA_MAX_OFFSET films, and
+ * corner rays that start within +-WL_SCENE_COORD_MAX. Every reader of a camera calls it. */
+const char *wl_camera_problem(const wl_camera *c, char *buf, size_t cap);
 
 /* 4x4 helpers shared by scene.c and mesh.c. */
 void wl_mat4_identity(double m[16]);

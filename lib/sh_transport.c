@@ -7,6 +7,7 @@
 #include <fcntl.h>
 #include <libgen.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -54,9 +55,10 @@ void wl_sht_header_encode(uint8_t *h, const char *magic, const wl_sht_meta *m, u
 
 static int is_square_terms(uint32_t K)
 {
+    if (K < 1 || K > WL_SHT_MAX_TERMS) return 0; /* first: L * L below must not wrap */
     uint32_t L = 1;
     while (L * L < K) L++;
-    return K >= 1 && K <= WL_SHT_MAX_TERMS && L * L == K;
+    return L * L == K;
 }
 
 /* The fields' ranges; NULL if they are fine, else what is wrong. */
@@ -442,60 +444,76 @@ void wl_sh_transport_release(wl_sh_transport s)
 
 size_t wl_sh_transport_terms(wl_sh_transport s) { return s ? s->meta.K : 0; }
 
+static wl_result sfail(wl_wlt_error *err, wl_result code, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+static wl_result sfail(wl_wlt_error *err, wl_result code, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err->message, sizeof err->message, fmt, ap);
+    va_end(ap);
+    err->code = code;
+    return code;
+}
+
 /* Everything the product and the resolve rely on, before anything touches the device. */
-static wl_result parse(wl_context ctx, const char *path, const uint8_t *d, size_t size, wl_sht_meta *m)
+wl_result wl_sht_parse(const uint8_t *d, size_t size, wl_sht_meta *m, wl_wlt_error *err)
 {
     if (size < WL_SHT_HEADER_BYTES)
-        return wl_fail(ctx, WL_ERROR_BAD_DATA,
-                       "%s: %zu bytes is too short for an SH transport file (the header alone is %u)",
-                       path, size, WL_SHT_HEADER_BYTES);
+        return sfail(err, WL_ERROR_BAD_DATA,
+                     "%zu bytes is too short for an SH transport file (the header alone is %u)",
+                     size, WL_SHT_HEADER_BYTES);
     if (!memcmp(d, WL_SHT_JMAGIC, 8))
-        return wl_fail(ctx, WL_ERROR_BAD_DATA,
-                       "%s is an unfinished SH projection journal, not an SH transport file (resume "
-                       "the precompute)", path);
+        return sfail(err, WL_ERROR_BAD_DATA,
+                     "an unfinished SH projection journal, not an SH transport file (resume "
+                     "the precompute)");
     if (memcmp(d, WL_SHT_MAGIC, 8))
-        return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s is not an SH transport file (bad magic)", path);
+        return sfail(err, WL_ERROR_BAD_DATA, "not an SH transport file (bad magic)");
     uint32_t version = wl_get32(d, 8);
     if (version > WL_SHT_VERSION)
-        return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "%s: format version %u; this library reads version %u",
-                       path, version, WL_SHT_VERSION);
+        return sfail(err, WL_ERROR_UNSUPPORTED, "format version %u; this library reads version %u",
+                     version, WL_SHT_VERSION);
     if (version != WL_SHT_VERSION || wl_get32(d, 12) != WL_SHT_HEADER_BYTES)
-        return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: bad version %u or header size %u", path, version,
-                       wl_get32(d, 12));
+        return sfail(err, WL_ERROR_BAD_DATA, "bad version %u or header size %u", version,
+                     wl_get32(d, 12));
     if (wl_crc32(0, d, WL_SHT_HEADER_CRC_AT) != wl_get32(d, WL_SHT_HEADER_CRC_AT))
-        return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: header checksum mismatch (corrupted)", path);
+        return sfail(err, WL_ERROR_BAD_DATA, "header checksum mismatch (corrupted)");
     header_decode(d, m);
     const char *bad = meta_problem(m);
-    if (bad) return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: header: %s", path, bad);
+    if (bad) return sfail(err, WL_ERROR_BAD_DATA, "header: %s", bad);
     for (size_t i = 64; i < WL_SHT_HEADER_CRC_AT; i++)
-        if (d[i]) return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: header: reserved byte %zu is not zero", path, i);
+        if (d[i]) return sfail(err, WL_ERROR_BAD_DATA, "header: reserved byte %zu is not zero", i);
     uint64_t want = wl_sht_file_bytes(m->rows, m->K);
     if (size != want)
-        return wl_fail(ctx, WL_ERROR_BAD_DATA,
-                       "%s: %zu bytes, but %llu rows x %u terms make %llu (truncated or extended)",
-                       path, size, (unsigned long long)m->rows, m->K, (unsigned long long)want);
+        return sfail(err, WL_ERROR_BAD_DATA,
+                     "%zu bytes, but %llu rows x %u terms make %llu (truncated or extended)", size,
+                     (unsigned long long)m->rows, m->K, (unsigned long long)want);
     uint64_t a0 = wl_sht_albedo_at(), c0 = wl_sht_coef_at(m->rows);
     if (wl_crc32(0, d + a0, (size_t)(12 * m->rows)) != wl_get32(d, WL_SHT_CRC_ALBEDO_AT))
-        return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: section albedo: checksum mismatch (corrupted)", path);
+        return sfail(err, WL_ERROR_BAD_DATA, "section albedo: checksum mismatch (corrupted)");
     if (wl_crc32(0, d + c0, (size_t)(4 * m->rows * m->K)) != wl_get32(d, WL_SHT_CRC_COEF_AT))
-        return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: section coefficients: checksum mismatch (corrupted)",
-                       path);
+        return sfail(err, WL_ERROR_BAD_DATA, "section coefficients: checksum mismatch (corrupted)");
     for (uint64_t i = a0 + 12 * m->rows; i < c0; i++)
-        if (d[i]) return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: padding byte %llu is not zero", path,
-                                 (unsigned long long)i);
+        if (d[i])
+            return sfail(err, WL_ERROR_BAD_DATA, "padding byte %llu is not zero",
+                         (unsigned long long)i);
     for (uint64_t i = 0; i < 3 * m->rows; i++) {
         float v;
         memcpy(&v, d + a0 + 4 * i, 4);
         if (!(v >= 0.0f) || isinf(v))
-            return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: row %llu: albedo %g is negative or not finite",
-                           path, (unsigned long long)(i / 3), (double)v);
+            return sfail(err, WL_ERROR_BAD_DATA, "row %llu: albedo %g is negative or not finite",
+                         (unsigned long long)(i / 3), (double)v);
     }
     for (uint64_t i = 0; i < m->rows * m->K; i++) {
         float v;
         memcpy(&v, d + c0 + 4 * i, 4);
         if (!isfinite(v))
-            return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: row %llu, term %llu: value is not finite", path,
-                           (unsigned long long)(i / m->K), (unsigned long long)(i % m->K));
+            return sfail(err, WL_ERROR_BAD_DATA, "row %llu, term %llu: value is not finite",
+                         (unsigned long long)(i / m->K), (unsigned long long)(i % m->K));
     }
     return WL_OK;
 }
@@ -568,7 +586,9 @@ wl_result wl_sh_transport_load(wl_context ctx, const char *path, wl_sh_transport
     WL_CHECK(wl_file_map(ctx, path, &d, &size));
     wl_sht_meta m;
     wl_sh_transport s = NULL;
-    wl_result r = parse(ctx, path, d, size, &m);
+    wl_wlt_error e;
+    wl_result r = wl_sht_parse(d, size, &m, &e);
+    if (r != WL_OK) r = wl_fail(ctx, r, "%s: %s", path, e.message);
     if (r == WL_OK) r = check_sibling(ctx, path, &m);
     if (r == WL_OK && !(s = calloc(1, sizeof *s)))
         r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);

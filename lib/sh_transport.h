@@ -8,6 +8,7 @@
 #include <stdint.h>
 
 #include "wl_internal.h"
+#include "wlt.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -41,6 +42,10 @@ uint64_t wl_sht_file_bytes(uint64_t rows, uint32_t K);
 /* Encodes the 128-byte header (magic WL_SHT_MAGIC or WL_SHT_JMAGIC); CRCs as given. */
 void wl_sht_header_encode(uint8_t *h, const char *magic, const wl_sht_meta *m, uint32_t crc_albedo,
                           uint32_t crc_coef);
+
+/* Validates a whole .sh file in memory without a device: header, sizes, checksums, finite
+ * values. On failure err holds the code and a message for the caller to prefix with the path. */
+wl_result wl_sht_parse(const uint8_t *data, size_t size, wl_sht_meta *m, wl_wlt_error *err);
 
 /* The writer: a table Y_i(d_t) on the device, a journal of projected chunks, and the final file.
  * open: meta->rows is the job's row count; resume keeps the journal of the same job (header

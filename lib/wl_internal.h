@@ -16,6 +16,10 @@ extern "C" {
 #define WL_MAX_PROGRAMS 16
 #define WL_MAX_KERNELS 64
 #define WL_MESSAGE_MAX 8192
+/* The largest image the library reads (environments): 16384 x 8192, the largest lat-long HDRIs
+ * published, is 2^27 pixels; at 4 float channels that is 2 GiB while it is read. */
+#define WL_IMAGE_MAX_SIDE 65536u
+#define WL_IMAGE_MAX_PIXELS (1u << 27)
 #define WL_PI 3.14159265358979323846
 
 typedef struct wl_kernel_slot {

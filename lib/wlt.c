@@ -3,6 +3,7 @@
  * validates every byte the relight kernel trusts. No OpenCL and no context: it is fuzzed alone. */
 #define _POSIX_C_SOURCE 200809L
 #include "bytes.h"
+#include "scene.h"
 #include "wlt.h"
 
 #include <errno.h>
@@ -319,8 +320,31 @@ static wl_result check_meta(const wl_wlt_meta *m, wl_wlt_error *err)
             return fail(err, WL_ERROR_BAD_DATA, "constant radiance %g is %s", (double)v,
                         m->constant ? "negative or not finite" : "set without its flag");
     }
-    if (!isfinite(m->principal_offset[0]) || !isfinite(m->principal_offset[1]))
-        return fail(err, WL_ERROR_BAD_DATA, "principal point offset is not finite");
+    /* The camera: all zero where none was recorded (files that tools and tests write), else one
+     * that every reader can trace (the checks of the scene reader, wl_camera_problem). */
+    wl_camera c;
+    memset(&c, 0, sizeof c);
+    memcpy(c.to_world, m->camera_to_world, sizeof c.to_world);
+    c.fov_x = m->fov_x;
+    c.near_clip = m->near_clip;
+    c.far_clip = m->far_clip;
+    memcpy(c.principal_offset, m->principal_offset, sizeof c.principal_offset);
+    static const wl_camera none;
+    if (memcmp(c.to_world, none.to_world, sizeof c.to_world) || c.fov_x != 0 || c.near_clip != 0 ||
+        c.far_clip != 0 || c.principal_offset[0] != 0 || c.principal_offset[1] != 0) {
+        int vertex_film = m->mode == WL_TRANSPORT_VERTEX;
+        c.width = vertex_film ? (m->film_width ? m->film_width : 1) : m->width;
+        c.height = vertex_film ? (m->film_height ? m->film_height : 1) : m->height;
+        char why[256];
+        const char *bad = wl_camera_problem(&c, why, sizeof why);
+        if (bad) return fail(err, WL_ERROR_BAD_DATA, "camera: %s", bad);
+    }
+    if (!(m->envmap_scale >= 0 && m->envmap_scale <= 3.4028234663852886e38))
+        return fail(err, WL_ERROR_BAD_DATA, "environment scale %g is negative or not finite",
+                    m->envmap_scale);
+    for (int i = 0; i < 16; i++)
+        if (!isfinite(m->envmap_to_world[i]))
+            return fail(err, WL_ERROR_BAD_DATA, "environment-to-world entry %d is not finite", i);
     return WL_OK;
 }
 

@@ -1,6 +1,7 @@
 # Transport precompute and brute-force reference (labels precompute, e2e). test_precompute reads
 # the .wlt back through lib/wlt.c, compiled in since the library does not export its parser.
 wl_add_test(test_precompute SOURCES test_precompute.c ${PROJECT_SOURCE_DIR}/lib/wlt.c
+  ${PROJECT_SOURCE_DIR}/lib/camera.c
   LABELS precompute e2e TIMEOUT 600)
 target_include_directories(test_precompute PRIVATE ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(test_precompute PRIVATE Threads::Threads)

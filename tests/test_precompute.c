@@ -250,6 +250,53 @@ static void test_closed_box(void)
 
 /* A small plane whose edges cross pixels: each row's coverage is (samples that hit) / S^2, the
  * ".miss" file names exactly the samples that missed, and reference = rows + background. */
+/* A .miss whose checksum is right but whose content is not (docs/RELIABILITY.md): each refused
+ * naming the file and the field, before any ray is made from it. */
+static void miss_refusals(wl_environment env, const char *miss, unsigned W)
+{
+    size_t size;
+    uint8_t *good = wl_test_read_file(miss, &size), *m = malloc(size);
+    char bad[1400];
+    snprintf(bad, sizeof bad, "%s.bad", miss);
+    static const struct { size_t at; double v; const char *words; } cases[] = {
+        {32, NAN, "camera-to-world entry 0 is not finite"},   /* to_world[0] */
+        {32 + 8 * 3, 1e300, "camera position"},               /* to_world[3]: translation x */
+        {32 + 8 * 16, 4.0, "field of view 4 rad"},            /* fov_x */
+        {32 + 8 * 17, -1.0, "near_clip -1"},                  /* near_clip */
+        {32 + 8 * 19, INFINITY, "principal point offset x"},  /* principal offset x */
+    };
+    float img[64 * 3];
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0] + 2; i++) {
+        memcpy(m, good, size);
+        const char *words;
+        if (i < sizeof cases / sizeof cases[0]) {
+            memcpy(m + cases[i].at, &cases[i].v, 8);
+            words = cases[i].words;
+        } else if (i == sizeof cases / sizeof cases[0]) {
+            uint32_t S = 9;
+            memcpy(m + 20, &S, 4);
+            words = "9 samples per pixel edge";
+        } else {
+            m[256 + 7] = 0x80; /* pixel 0, sample 63 of S^2 */
+            words = "a miss bit past the";
+        }
+        uint32_t crc = wl_crc32(0, m, size - 4);
+        memcpy(m + size - 4, &crc, 4);
+        FILE *f = fopen(bad, "wb");
+        CHECK(f && fwrite(m, 1, size, f) == size);
+        if (f) fclose(f);
+        CHECK_ERR(ctx, wl_background_from_misses(env, bad, W, W, img), WL_ERROR_BAD_DATA);
+        const char *msg = wl_last_error_message(ctx);
+        if (!strstr(msg, bad) || !strstr(msg, words)) {
+            fprintf(stderr, "miss case %zu: \"%s\" lacks the path or \"%s\"\n", i, msg, words);
+            wl_test_failures++;
+        }
+    }
+    remove(bad);
+    free(m);
+    free(good);
+}
+
 static void test_silhouette(void)
 {
     const unsigned n = 4, S = 4, W = 8;
@@ -304,6 +351,7 @@ static void test_silhouette(void)
     CHECK_OK(ctx, wl_environment_from_scene(s, NULL, &env));
     float bg[64 * 3], ref[64 * 3], mine[64 * 3] = {0};
     CHECK_OK(ctx, wl_background_from_misses(env, miss, W, W, bg));
+    miss_refusals(env, miss, W);
     double cov[64] = {0};
     const double rad[3] = {0.7, 0.9, 1.3};
     for (size_t k = 0; k < c.rows; k++) {

@@ -528,6 +528,115 @@ static void test_errors(wl_context ctx)
     wl_scene_release(NULL);
 }
 
+/* Hostile scenes (docs/RELIABILITY.md): each answered with its error, in bounded time and memory. */
+static char *repeat(const char *piece, size_t times, const char *head, const char *tail)
+{
+    size_t a = strlen(head), b = strlen(piece), c = strlen(tail);
+    char *s = malloc(a + b * times + c + 1);
+    if (!s) abort();
+    memcpy(s, head, a);
+    for (size_t i = 0; i < times; i++) memcpy(s + a + b * i, piece, b);
+    memcpy(s + a + b * times, tail, c + 1);
+    return s;
+}
+
+static void test_hostile(wl_context ctx)
+{
+    /* One pass, longest name first, inserted values not scanned again. */
+    wl_scene s = load_tmp(ctx, "subst.xml",
+                          "<scene version=\"3.0.0\">\n<default name=\"r\" value=\"3\"/>\n"
+                          "<default name=\"res\" value=\"$r$r\"/>\n<sensor type=\"perspective\"><film "
+                          "type=\"hdrfilm\"><integer name=\"width\" value=\"$res\"/></film></sensor>\n"
+                          "<shape type=\"cube\"/>\n</scene>\n", 0, WL_OK, NULL, NULL);
+    if (s) {
+        wl_scene_info info = {.size = sizeof info};
+        CHECK_OK(ctx, wl_scene_get_info(s, &info));
+        CHECK(info.width == 33); /* "$res" is 33, not "3" followed by "es" */
+        wl_scene_release(s);
+    }
+    /* Each <default> repeating the previous 8 times: 16 * 8^6 bytes at a6, past the value cap. */
+    char xml[4096];
+    int at = snprintf(xml, sizeof xml, HEAD "<default name=\"a0\" value=\"0123456789abcdef\"/>\n");
+    for (int i = 1; i <= 6; i++)
+        at += snprintf(xml + at, sizeof xml - (size_t)at, "<default name=\"a%d\" value=\"%s\"/>\n", i,
+                       i == 0 ? "" : "$aX$aX$aX$aX$aX$aX$aX$aX");
+    for (char *q = xml; (q = strstr(q, "$aX")); q += 3) {
+        int line = 0;
+        for (const char *r = xml; r < q; r++) line += *r == '\n';
+        q[2] = (char)('0' + line - 3); /* a<i> repeats a<i-1>, i = its line - 2 */
+    }
+    snprintf(xml + at, sizeof xml - (size_t)at, "<shape type=\"$a6\"/>\n</scene>\n");
+    load_tmp(ctx, "bomb.xml", xml, 0, WL_ERROR_BAD_DATA, "bomb.xml:9:", "longer than 1048576 bytes");
+    /* Under the value cap each, over the file's: 130 attributes of 512 KiB. */
+    char *many = repeat("<shape type=\"$a5\"/>\n", 130, "", "</scene>\n");
+    char *head = strstr(xml, "<default name=\"a6\"");
+    *head = 0;
+    char *file = malloc(strlen(xml) + strlen(many) + 1);
+    strcpy(file, xml);
+    strcat(file, many);
+    load_tmp(ctx, "bomb_total.xml", file, 0, WL_ERROR_BAD_DATA, "bomb_total.xml:", "the file's attributes");
+    free(file);
+    free(many);
+
+    char *deep = repeat("<a>", 100000, "<scene version=\"3.0.0\">", "");
+    load_tmp(ctx, "deep.xml", deep, 0, WL_ERROR_BAD_DATA, "deep.xml:1:", "nested more than 64 deep");
+    free(deep);
+
+    /* Many ids stay fast (sorted, not compared pairwise); the duplicate names both lines. */
+    char *ids = malloc(40 * 20001 + 200);
+    at = sprintf(ids, HEAD);
+    for (int i = 0; i < 20000; i++) at += sprintf(ids + at, "<bsdf type=\"diffuse\" id=\"m%d\"/>", i);
+    sprintf(ids + at, "\n<bsdf type=\"diffuse\" id=\"m777\"/>\n<shape type=\"cube\"/>\n</scene>\n");
+    load_tmp(ctx, "ids.xml", ids, 0, WL_ERROR_BAD_DATA, "ids.xml:4: <bsdf> has duplicate id \"m777\"",
+             "previous was at line 3");
+    free(ids);
+
+    load_tmp(ctx, "bigint.xml",
+             "<scene version=\"3.0.0\">\n<sensor type=\"perspective\"><film type=\"hdrfilm\">\n"
+             "<integer name=\"width\" value=\"9223372036854775807\"/></film></sensor>\n"
+             "<shape type=\"cube\"/>\n</scene>\n",
+             0, WL_ERROR_BAD_DATA, "bigint.xml:3:", "integer \"width\" = 9.22337e+18");
+    static const struct { const char *name, *sensor, *words; } cams[] = {
+        {"ppo.xml", "<float name=\"principal_point_offset_y\" value=\"-1e100\"/>", "offset y = -1e+100"},
+        {"far.xml", "<transform name=\"to_world\"><lookat origin=\"0,0,1e39\" target=\"0,0,0\"/></transform>",
+         "camera position 0, 0, 1e+39"},
+        {"near.xml", "<float name=\"near_clip\" value=\"1e300\"/><float name=\"far_clip\" value=\"1e301\"/>",
+         "near_clip 1e+300"},
+        {"wide.xml", "<float name=\"fov\" value=\"179.9999999\"/><float name=\"near_clip\" value=\"1e12\"/>"
+         "<float name=\"far_clip\" value=\"1e13\"/>",
+         "the camera's rays start outside"},
+        {"flip.xml", "<transform name=\"to_world\"><matrix value=\"1 0 0 0 0 1 0 0 0 0 1 0 0 0 1 1\"/>"
+         "</transform>", "projective"},
+        {"nanview.xml", "<transform name=\"to_world\"><matrix value=\"1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\"/>"
+         "<scale value=\"1e300\"/><scale value=\"1e300\"/></transform>", "not finite"},
+    };
+    for (size_t i = 0; i < sizeof cams / sizeof cams[0]; i++) {
+        snprintf(xml, sizeof xml, "<scene version=\"3.0.0\">\n<sensor type=\"perspective\">%s</sensor>\n"
+                 "<shape type=\"cube\"/>\n</scene>\n", cams[i].sensor);
+        char where[64];
+        snprintf(where, sizeof where, "%s:2: <sensor>: ", cams[i].name);
+        load_tmp(ctx, cams[i].name, xml, 0, WL_ERROR_BAD_DATA, where, cams[i].words);
+    }
+    load_tmp(ctx, "farshape.xml",
+             HEAD "<shape type=\"cube\"><transform name=\"to_world\"><translate x=\"1e20\"/>"
+                  "</transform></shape>\n</scene>\n",
+             0, WL_ERROR_BAD_DATA, "farshape.xml", "outside +-1e+15");
+
+    write_file("huge_count.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n"
+               "property float x\nproperty float y\nproperty float z\nend_header\n0123456789");
+    load_tmp(ctx, "huge_count.xml",
+             HEAD "<shape type=\"ply\"><string name=\"filename\" value=\"huge_count.ply\"/></shape>\n"
+                  "</scene>\n",
+             0, WL_ERROR_BAD_DATA, "huge_count.ply", "needing at least 48000000000 bytes, but only 10 follow");
+    write_file("bad_index.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+               "property float y\nproperty float z\nelement face 1\n"
+               "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 1000000\n");
+    load_tmp(ctx, "bad_index.xml",
+             HEAD "<shape type=\"ply\"><string name=\"filename\" value=\"bad_index.ply\"/></shape>\n"
+                  "</scene>\n",
+             0, WL_ERROR_BAD_DATA, "bad_index.ply", "out of range");
+}
+
 int main(void)
 {
     const char *src = getenv("WL_SOURCE_DIR"), *bin = getenv("WL_BINARY_DIR");
@@ -546,6 +655,7 @@ int main(void)
     test_sphere(ctx);
     test_normals(ctx);
     test_errors(ctx);
+    test_hostile(ctx);
     wl_context_release(ctx);
     return wl_test_finish("test_scene");
 }

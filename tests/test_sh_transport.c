@@ -417,6 +417,10 @@ static void test_loader(void)
     MUTATE((memcpy(m + 8, &v, 4), fix_crcs(m, size)), WL_ERROR_UNSUPPORTED, "format version 2");
     v = 10;
     MUTATE((memcpy(m + 16, &v, 4), fix_crcs(m, size)), WL_ERROR_BAD_DATA, "K is not a square");
+    v = 0xFFFFFFFFu; /* the square test once counted L up to sqrt(K) on 32 bits, forever */
+    MUTATE((memcpy(m + 16, &v, 4), fix_crcs(m, size)), WL_ERROR_BAD_DATA, "K is not a square");
+    v = 65537u * 65537u; /* wraps to 131073 on 32 bits: not a square, not in range */
+    MUTATE((memcpy(m + 16, &v, 4), fix_crcs(m, size)), WL_ERROR_BAD_DATA, "K is not a square");
     v = 3;
     MUTATE((memcpy(m + 20, &v, 4), fix_crcs(m, size)), WL_ERROR_BAD_DATA, "cube size");
     v = 4;

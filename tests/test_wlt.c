@@ -182,7 +182,7 @@ static void job_make(job *j, unsigned n, unsigned width, unsigned height, unsign
     j->meta.threshold = 0.01f;
     j->meta.job_hash = 0x1234567890abcdefull;
     for (int i = 0; i < 16; i++) j->meta.camera_to_world[i] = (i % 5 == 0) ? 1.0 : 0.0;
-    j->meta.fov_x = 39.3;
+    j->meta.fov_x = 0.7;
     j->meta.near_clip = 0.01;
     j->meta.far_clip = 1000;
     j->meta.envmap_scale = 2.0;
@@ -294,7 +294,7 @@ static void test_round_trip(void)
     CHECK(v.index_bytes == 2);
     CHECK(v.meta.job_hash == j.meta.job_hash);
     CHECK(strcmp(v.meta.envmap, "envmap.exr") == 0);
-    CHECK(v.meta.fov_x == 39.3);
+    CHECK(v.meta.fov_x == 0.7);
     CHECK(v.nnz == j.start[j.rows]);
     for (unsigned s = 0; s < WL_WLT_SECTIONS; s++) CHECK(v.sec_offset[s] % 64 == 0);
     size_t N = 6 * 16;

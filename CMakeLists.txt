@@ -34,6 +34,17 @@ include(GNUInstallDirs)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(WavelightWarnings)
 
+option(WL_FUZZ "Also build the libFuzzer binaries tests/fuzz (clang; tools/fuzz.sh sets this)" OFF)
+if(WL_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "WL_FUZZ needs clang (CC=clang CXX=clang++); tools/fuzz.sh configures it")
+  endif()
+  # vptr checks would need the C++ UBSan runtime in the C harnesses; the C++ is one file of glue.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize=vptr
+    -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(WL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

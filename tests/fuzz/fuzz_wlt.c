@@ -1,13 +1,10 @@
 /* libFuzzer entry point for the .wlt parser (lib/wlt.c): any input either fails with a message
  * or yields a view whose every access the relight kernel makes stays inside the input. The same
- * function is replayed over tests/fuzz/corpus by replay_wlt.c in ctest. */
-#include <stdint.h>
-#include <stdlib.h>
-#include <string.h>
-
+ * function is replayed over tests/fuzz/corpus/wlt by tests/fuzz/replay.c in ctest. */
+#include "fuzz_common.h"
 #include "wlt.h"
 
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
 
 /* The kernel's reads for a k = 6 n^2 frame, on the host, so a sanitizer sees any overrun:
  * whole slabs (padding included, as the float16 loads read them) and packed entries. */

@@ -1,0 +1,1 @@
+<!DOCTYPE s [<!ENTITY a "$x$x$x$x$x$x$x$x"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;"><!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;"><!ENTITY d "&c;&c;&c;&c;&c;&c;&c;&c;">]><scene version="3.0.0"><default name="x" value="yyyyyyyyyyyyyyyy"/><shape type="&d;&d;&d;&d;&d;&d;&d;&d;&d;&d;&d;&d;&d;&d;&d;&d;"/></scene>

@@ -1,0 +1,1 @@
+<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/><transform name="to_world"><lookat origin="0,0,1e39" target="0,0,0"/></transform><film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film></sensor><shape type="cube"/></scene>

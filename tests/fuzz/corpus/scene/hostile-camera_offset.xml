@@ -1,0 +1,1 @@
+<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/><float name="principal_point_offset_x" value="1e100"/><film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film></sensor><shape type="cube"/></scene>

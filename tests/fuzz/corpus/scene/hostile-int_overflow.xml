@@ -1,0 +1,1 @@
+<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/><film type="hdrfilm"><integer name="width" value="9223372036854775807"/><integer name="height" value="8"/></film></sensor><shape type="cube"/></scene>

@@ -1,0 +1,47 @@
+
+<scene version="3.0.0">
+    <default name="res" value="256"/>
+    <default name="env" value="env.exr"/>
+    <default name="spp" value="64"/>
+
+    <integrator type="direct"/>
+
+    <sensor type="perspective">
+        <float name="fov" value="32"/>
+        <transform name="to_world">
+            <lookat origin="2.2, 1.3, 2.6" target="0, 0.35, 0" up="0, 1, 0"/>
+        </transform>
+        <sampler type="independent">
+            <integer name="sample_count" value="$spp"/>
+        </sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="$res"/>
+            <integer name="height" value="$res"/>
+            <rfilter type="box"/>
+        </film>
+    </sensor>
+
+    <shape type="ply">
+        <string name="filename" value="mesh.ply"/>
+        <transform name="to_world">
+            <translate y="0.4934"/>
+        </transform>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.75, 0.72, 0.68"/>
+        </bsdf>
+    </shape>
+
+    <shape type="rectangle">
+        <transform name="to_world">
+            <rotate x="1" angle="-90"/>
+            <scale value="3"/>
+        </transform>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.45, 0.45, 0.45"/>
+        </bsdf>
+    </shape>
+
+    <emitter type="envmap">
+        <string name="filename" value="$env"/>
+    </emitter>
+</scene>

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Fuzzes one loader for a while (docs/RELIABILITY.md):
-#   bash tools/fuzz.sh TARGET MINUTES      TARGET: wlt sh miss scene mesh env
+#   bash tools/fuzz.sh TARGET MINUTES      TARGET: wlt journal sh miss scene mesh env
 #   bash tools/fuzz.sh merge TARGET        keep what the runs found, minimized, in the committed corpus
 # The first run configures build-fuzz/ with clang (-DWL_FUZZ=ON: the library instrumented for
 # coverage, ASan + UBSan) after tools/setup.sh has installed the packages. Each run works on
@@ -9,7 +9,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${FUZZ_BUILD_DIR:-$root/build-fuzz}
-targets="wlt sh miss scene mesh env"
+targets="wlt journal sh miss scene mesh env"
 usage() { echo "usage: $0 TARGET MINUTES | $0 merge TARGET   (TARGET: $targets)" >&2; exit 2; }
 [ $# -eq 2 ] || usage
 if [ "$1" = merge ]; then mode=merge; target=$2; else mode=run; target=$1; minutes=$2; fi

@@ -6,7 +6,8 @@
 set(_wl_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/fuzz)
 # target -> how it links: "internal" (the library's objects: lib/*.h entry points), "scene" (the
 # library's and the scene reader's objects), "public" (the shared library).
-set(_wl_fuzz_targets wlt:internal sh:internal miss:internal scene:public mesh:scene env:public)
+set(_wl_fuzz_targets wlt:internal journal:internal sh:internal miss:internal scene:public mesh:scene
+  env:public)
 
 function(_wl_fuzz_link target how)
   target_include_directories(${target} PRIVATE ${_wl_fuzz} ${PROJECT_SOURCE_DIR}/lib

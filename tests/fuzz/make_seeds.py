@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Writes the seed inputs of the fuzz corpora that are made from text (tests/fuzz/corpus/<target>/
-seed-*): scenes, meshes and the hostile inputs of tests/hostile/make_hostile.py. Run it from the
+seed-*): scenes, meshes, .wlt journal records and the hostile inputs of
+tests/hostile/make_hostile.py. Run it from the
 repository root after changing a seed's source; the binary seeds of .wlt, .sh, .miss and images
 are copied from files the tools write (docs/RELIABILITY.md says how).
 
@@ -10,6 +11,7 @@ import os
 import re
 import struct
 import sys
+import zlib
 
 root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 corpus = os.path.join(root, "tests", "fuzz", "corpus")
@@ -53,7 +55,7 @@ def scenes(hostile):
 
 
 def meshes(hostile):
-    # First byte: even = PLY, odd = OBJ (fuzz_mesh.c).
+    # First byte: bit 0 = PLY or OBJ, bit 1 = the scene's or the vertex-mode reader (fuzz_mesh.c).
     ply = open(os.path.join(hostile, "quad.ply")).read()
     put("mesh", "seed-quad.ply", b"\0" + ply.encode())
     tri = ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
@@ -70,8 +72,38 @@ def meshes(hostile):
     put("mesh", "seed-quad.obj", b"\1" + open(os.path.join(hostile, "quad.obj"), "rb").read())
     put("mesh", "seed-normals.obj", b"\1v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvt 0 0\n"
         b"f 1/1/1 2/1/1 3/1/1\no second\nv 0 0 1\nv 1 0 1\nv 0 1 1\nf -3 -2 -1\n")
+    # The same files through the vertex-mode reader (bit 1 of the first byte).
+    for path in sorted(glob.glob(os.path.join(corpus, "mesh", "seed-*"))):
+        name = os.path.basename(path)
+        if not name.startswith("seed-v-"):
+            data = open(path, "rb").read()
+            put("mesh", "seed-v-" + name[5:], bytes([data[0] | 2]) + data[1:])
     for name in ("bad_index.ply", "huge_count.ply"):
         put("mesh", "hostile-" + name, b"\0" + open(os.path.join(hostile, name), "rb").read())
+
+
+def journal_record(rows, N=24):
+    """One record of the .wlt journal (lib/wlt.c journal_append) for fuzz_journal's job."""
+    head, idx, val = b"", b"", b""
+    for pixel, entries in rows:
+        head += struct.pack("<I5fI", pixel, 0.5, 0.5, 0.5, 1.0, 2.0, len(entries))
+        idx += b"".join(struct.pack("<I", i) for i, _ in entries)
+        val += b"".join(struct.pack("<H", h) for _, h in entries)
+    body = head + idx + val
+    body += b"\0" * (-len(body) % 8) + struct.pack("<%dd" % N, *([0.25] * N))
+    h = b"WLJC" + struct.pack("<IQI", len(rows), len(body), zlib.crc32(body))
+    return h + struct.pack("<I", zlib.crc32(h)) + body
+
+
+def journals():
+    half1, half_half = 0x3C00, 0x3800
+    full = [(p, [(0, half1), (5, half_half), (23, half1)]) for p in range(4)]
+    rest = [(p, [(1, half1)]) for p in range(4, 8)]
+    put("journal", "seed-two-records", journal_record(full) + journal_record(rest))
+    put("journal", "seed-torn-tail", journal_record(full) + journal_record(rest)[:-7])
+    put("journal", "seed-short-then-more", journal_record(full[:2]) + journal_record(rest))
+    put("journal", "seed-empty-rows", journal_record([(p, []) for p in range(4)]))
+    put("journal", "seed-empty", b"")
 
 
 def main():
@@ -79,6 +111,7 @@ def main():
         sys.exit(__doc__)
     scenes(sys.argv[1])
     meshes(sys.argv[1])
+    journals()
 
 
 if __name__ == "__main__":

@@ -110,6 +110,7 @@ typedef struct loader {
     param *params;
     size_t nparams;       /* sorted by decreasing name length */
     size_t expanded;      /* bytes of attribute values after substitution so far */
+    size_t compares;      /* parameter names compared by substitution so far */
     unsigned depth;       /* of the element being read */
     wl_result err;        /* first failure */
     double sphere_error;
@@ -156,9 +157,9 @@ static char *xstrdup(const char *s)
  * follows it (Mitsuba sorts its parameter list by decreasing length so that $ab is not eaten by
  * $a); inserted values are not scanned again. Parameter values are substituted when they are
  * defined, so a document's expansion can grow geometrically (each <default> repeating the one
- * before): the result is capped per value and per file (WL_SCENE_MAX_*_BYTES), and the matching
- * work is linear in the value times the (capped) number of parameters. NULL with an error if a
- * '$' names no parameter or a cap is reached. */
+ * before): the result is capped per value and per file (WL_SCENE_MAX_*_BYTES), and so are the
+ * name comparisons (WL_SCENE_MAX_SUBST_COMPARES). NULL with an error if a '$' names no parameter
+ * or a cap is reached. */
 static char *substitute(loader *L, const char *value, unsigned line)
 {
     if (!strchr(value, '$')) {
@@ -174,8 +175,17 @@ static char *substitute(loader *L, const char *value, unsigned line)
         size_t plen = 1;
         if (*q == '$') {
             const param *hit = NULL;
-            for (size_t i = 0; i < L->nparams && !hit; i++) /* sorted by decreasing name length */
+            size_t i = 0;
+            for (; i < L->nparams && !hit; i++) /* sorted by decreasing name length */
                 if (strncmp(q + 1, L->params[i].name, L->params[i].name_len) == 0) hit = &L->params[i];
+            /* Empty values expand to nothing, so the size caps alone do not bound this loop. */
+            if ((L->compares += i + 1) > WL_SCENE_MAX_SUBST_COMPARES) {
+                lfail(L, WL_ERROR_BAD_DATA, line, "$parameter substitution needs more than %u name "
+                      "comparisons in this file (a parameter expansion bomb?)",
+                      WL_SCENE_MAX_SUBST_COMPARES);
+                free(out);
+                return NULL;
+            }
             if (!hit) {
                 lfail(L, WL_ERROR_BAD_DATA, line, "undefined parameter in \"%.200s\" at \"%.40s\" (no "
                       "<default> and no define)", value, q);

@@ -24,6 +24,7 @@ extern "C" {
 #define WL_SCENE_MAX_PARAMS 4096             /* <default>s and defines */
 #define WL_SCENE_MAX_VALUE_BYTES (1u << 20)  /* one attribute after $name substitution */
 #define WL_SCENE_MAX_EXPANDED_BYTES (64u << 20) /* all attributes of a file after substitution */
+#define WL_SCENE_MAX_SUBST_COMPARES (1u << 27) /* parameter names compared by substitution */
 
 /* Matrices are 4x4, row-major, acting on column vectors: p' = M p (Mitsuba's convention). */
 

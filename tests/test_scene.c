@@ -578,6 +578,22 @@ static void test_hostile(wl_context ctx)
     free(file);
     free(many);
 
+    /* Empty values make no bytes, so only the comparison cap stops this one. */
+    char *params = malloc(4000 * 40 + 64);
+    at = sprintf(params, HEAD);
+    for (int i = 0; i < 4000; i++) at += sprintf(params + at, "<default name=\"p%04d\" value=\"\"/>", i);
+    sprintf(params + at, "<default name=\"e\" value=\"\"/>\n");
+    char *empty = repeat("$e", 100000, params, "cube\"/>\n</scene>\n");
+    char *shape = strstr(empty, "$e");
+    char *with_shape = malloc(strlen(empty) + 32);
+    memcpy(with_shape, empty, (size_t)(shape - empty));
+    sprintf(with_shape + (shape - empty), "<shape type=\"%s", shape);
+    load_tmp(ctx, "empty_bomb.xml", with_shape, 0, WL_ERROR_BAD_DATA, "empty_bomb.xml:4:",
+             "needs more than 134217728 name comparisons");
+    free(with_shape);
+    free(empty);
+    free(params);
+
     char *deep = repeat("<a>", 100000, "<scene version=\"3.0.0\">", "");
     load_tmp(ctx, "deep.xml", deep, 0, WL_ERROR_BAD_DATA, "deep.xml:1:", "nested more than 64 deep");
     free(deep);

@@ -7,7 +7,6 @@
 #include <fcntl.h>
 #include <libgen.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -444,76 +443,65 @@ void wl_sh_transport_release(wl_sh_transport s)
 
 size_t wl_sh_transport_terms(wl_sh_transport s) { return s ? s->meta.K : 0; }
 
-static wl_result sfail(wl_wlt_error *err, wl_result code, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
-
-static wl_result sfail(wl_wlt_error *err, wl_result code, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err->message, sizeof err->message, fmt, ap);
-    va_end(ap);
-    err->code = code;
-    return code;
-}
-
 /* Everything the product and the resolve rely on, before anything touches the device. */
 wl_result wl_sht_parse(const uint8_t *d, size_t size, wl_sht_meta *m, wl_wlt_error *err)
 {
     if (size < WL_SHT_HEADER_BYTES)
-        return sfail(err, WL_ERROR_BAD_DATA,
-                     "%zu bytes is too short for an SH transport file (the header alone is %u)",
-                     size, WL_SHT_HEADER_BYTES);
+        return wl_wlt_fail(
+            err, WL_ERROR_BAD_DATA,
+            "%zu bytes is too short for an SH transport file (the header alone is %u)", size,
+            WL_SHT_HEADER_BYTES);
     if (!memcmp(d, WL_SHT_JMAGIC, 8))
-        return sfail(err, WL_ERROR_BAD_DATA,
-                     "an unfinished SH projection journal, not an SH transport file (resume "
-                     "the precompute)");
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                           "an unfinished SH projection journal, not an SH transport file (resume "
+                           "the precompute)");
     if (memcmp(d, WL_SHT_MAGIC, 8))
-        return sfail(err, WL_ERROR_BAD_DATA, "not an SH transport file (bad magic)");
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "not an SH transport file (bad magic)");
     uint32_t version = wl_get32(d, 8);
     if (version > WL_SHT_VERSION)
-        return sfail(err, WL_ERROR_UNSUPPORTED, "format version %u; this library reads version %u",
-                     version, WL_SHT_VERSION);
+        return wl_wlt_fail(err, WL_ERROR_UNSUPPORTED,
+                           "format version %u; this library reads version %u", version,
+                           WL_SHT_VERSION);
     if (version != WL_SHT_VERSION || wl_get32(d, 12) != WL_SHT_HEADER_BYTES)
-        return sfail(err, WL_ERROR_BAD_DATA, "bad version %u or header size %u", version,
-                     wl_get32(d, 12));
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "bad version %u or header size %u", version,
+                           wl_get32(d, 12));
     if (wl_crc32(0, d, WL_SHT_HEADER_CRC_AT) != wl_get32(d, WL_SHT_HEADER_CRC_AT))
-        return sfail(err, WL_ERROR_BAD_DATA, "header checksum mismatch (corrupted)");
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "header checksum mismatch (corrupted)");
     header_decode(d, m);
     const char *bad = meta_problem(m);
-    if (bad) return sfail(err, WL_ERROR_BAD_DATA, "header: %s", bad);
+    if (bad) return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "header: %s", bad);
     for (size_t i = 64; i < WL_SHT_HEADER_CRC_AT; i++)
-        if (d[i]) return sfail(err, WL_ERROR_BAD_DATA, "header: reserved byte %zu is not zero", i);
+        if (d[i])
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "header: reserved byte %zu is not zero", i);
     uint64_t want = wl_sht_file_bytes(m->rows, m->K);
     if (size != want)
-        return sfail(err, WL_ERROR_BAD_DATA,
-                     "%zu bytes, but %llu rows x %u terms make %llu (truncated or extended)", size,
-                     (unsigned long long)m->rows, m->K, (unsigned long long)want);
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                           "%zu bytes, but %llu rows x %u terms make %llu (truncated or extended)",
+                           size, (unsigned long long)m->rows, m->K, (unsigned long long)want);
     uint64_t a0 = wl_sht_albedo_at(), c0 = wl_sht_coef_at(m->rows);
     if (wl_crc32(0, d + a0, (size_t)(12 * m->rows)) != wl_get32(d, WL_SHT_CRC_ALBEDO_AT))
-        return sfail(err, WL_ERROR_BAD_DATA, "section albedo: checksum mismatch (corrupted)");
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "section albedo: checksum mismatch (corrupted)");
     if (wl_crc32(0, d + c0, (size_t)(4 * m->rows * m->K)) != wl_get32(d, WL_SHT_CRC_COEF_AT))
-        return sfail(err, WL_ERROR_BAD_DATA, "section coefficients: checksum mismatch (corrupted)");
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                           "section coefficients: checksum mismatch (corrupted)");
     for (uint64_t i = a0 + 12 * m->rows; i < c0; i++)
         if (d[i])
-            return sfail(err, WL_ERROR_BAD_DATA, "padding byte %llu is not zero",
-                         (unsigned long long)i);
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "padding byte %llu is not zero",
+                               (unsigned long long)i);
     for (uint64_t i = 0; i < 3 * m->rows; i++) {
         float v;
         memcpy(&v, d + a0 + 4 * i, 4);
         if (!(v >= 0.0f) || isinf(v))
-            return sfail(err, WL_ERROR_BAD_DATA, "row %llu: albedo %g is negative or not finite",
-                         (unsigned long long)(i / 3), (double)v);
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                               "row %llu: albedo %g is negative or not finite",
+                               (unsigned long long)(i / 3), (double)v);
     }
     for (uint64_t i = 0; i < m->rows * m->K; i++) {
         float v;
         memcpy(&v, d + c0 + 4 * i, 4);
         if (!isfinite(v))
-            return sfail(err, WL_ERROR_BAD_DATA, "row %llu, term %llu: value is not finite",
-                         (unsigned long long)(i / m->K), (unsigned long long)(i % m->K));
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "row %llu, term %llu: value is not finite",
+                               (unsigned long long)(i / m->K), (unsigned long long)(i % m->K));
     }
     return WL_OK;
 }

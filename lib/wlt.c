@@ -38,13 +38,7 @@ static const char MAGIC_FILE[4] = {'W', 'L', 'T', '1'};
 static const char MAGIC_JOURNAL[4] = {'W', 'L', 'T', 'J'};
 static const char MAGIC_RECORD[4] = {'W', 'L', 'J', 'C'};
 
-static wl_result fail(wl_wlt_error *err, wl_result code, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
-
-static wl_result fail(wl_wlt_error *err, wl_result code, const char *fmt, ...)
+wl_result wl_wlt_fail(wl_wlt_error *err, wl_result code, const char *fmt, ...)
 {
     if (err) {
         va_list ap;
@@ -283,41 +277,41 @@ static uint64_t meta_pixels(const wl_wlt_meta *m) { return (uint64_t)m->width * 
 static wl_result check_meta(const wl_wlt_meta *m, wl_wlt_error *err)
 {
     if (m->mode != WL_TRANSPORT_IMAGE && m->mode != WL_TRANSPORT_VERTEX)
-        return fail(err, WL_ERROR_BAD_DATA, "mode %u is neither image (0) nor vertex (1)", m->mode);
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "mode %u is neither image (0) nor vertex (1)", m->mode);
     if (m->n < 1 || m->n > WL_CUBE_MAX || (m->n & (m->n - 1)))
-        return fail(err, WL_ERROR_BAD_DATA, "cube size %u is not a power of two in [1, %u]", m->n,
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "cube size %u is not a power of two in [1, %u]", m->n,
                     WL_CUBE_MAX);
     if (m->width < 1 || m->height < 1 || meta_pixels(m) > UINT32_MAX)
-        return fail(err, WL_ERROR_BAD_DATA, "size %u x %u is empty or has more than 2^32 pixels",
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "size %u x %u is empty or has more than 2^32 pixels",
                     m->width, m->height);
     if (m->mode == WL_TRANSPORT_VERTEX && m->height != 1)
-        return fail(err, WL_ERROR_BAD_DATA, "vertex mode needs height 1, not %u", m->height);
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "vertex mode needs height 1, not %u", m->height);
     if (m->tile_rows < 1 || m->tile_rows > WL_WLT_MAX_TILE_ROWS)
-        return fail(err, WL_ERROR_BAD_DATA, "tile rows %u is not in [1, %u]", m->tile_rows,
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tile rows %u is not in [1, %u]", m->tile_rows,
                     WL_WLT_MAX_TILE_ROWS);
     if (m->chunk_rows < 1)
-        return fail(err, WL_ERROR_BAD_DATA, "chunk rows is 0");
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "chunk rows is 0");
     if (m->dense_divisor < 1 || m->dense_divisor > WL_WLT_MAX_DENSE_DIVISOR)
-        return fail(err, WL_ERROR_BAD_DATA, "dense divisor %u is not in [1, %d]", m->dense_divisor,
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "dense divisor %u is not in [1, %d]", m->dense_divisor,
                     WL_WLT_MAX_DENSE_DIVISOR);
     if (!(m->threshold >= 0.0f && m->threshold < 1.0f))
-        return fail(err, WL_ERROR_BAD_DATA, "threshold %g is not in [0, 1)", (double)m->threshold);
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "threshold %g is not in [0, 1)", (double)m->threshold);
     if (m->mode == WL_TRANSPORT_IMAGE && (m->film_width || m->film_height))
-        return fail(err, WL_ERROR_BAD_DATA, "image mode with a film size %u x %u (must be 0)",
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "image mode with a film size %u x %u (must be 0)",
                     m->film_width, m->film_height);
     if ((m->film_width == 0) != (m->film_height == 0) ||
         (uint64_t)m->film_width * m->film_height > UINT32_MAX)
-        return fail(err, WL_ERROR_BAD_DATA, "film size %u x %u is half empty or over 2^32 pixels",
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "film size %u x %u is half empty or over 2^32 pixels",
                     m->film_width, m->film_height);
     if (m->constant > 1)
-        return fail(err, WL_ERROR_BAD_DATA, "constant-environment flag %u is neither 0 nor 1",
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "constant-environment flag %u is neither 0 nor 1",
                     m->constant);
     for (int c = 0; c < 3; c++) {
         float v = m->constant_rgb[c];
         uint32_t bits;
         memcpy(&bits, &v, 4);
         if (m->constant ? !(v >= 0.0f && v <= 3.4028234663852886e38f) : bits != 0)
-            return fail(err, WL_ERROR_BAD_DATA, "constant radiance %g is %s", (double)v,
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "constant radiance %g is %s", (double)v,
                         m->constant ? "negative or not finite" : "set without its flag");
     }
     /* The camera: all zero where none was recorded (files that tools and tests write), else one
@@ -337,14 +331,14 @@ static wl_result check_meta(const wl_wlt_meta *m, wl_wlt_error *err)
         c.height = vertex_film ? (m->film_height ? m->film_height : 1) : m->height;
         char why[256];
         const char *bad = wl_camera_problem(&c, why, sizeof why);
-        if (bad) return fail(err, WL_ERROR_BAD_DATA, "camera: %s", bad);
+        if (bad) return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "camera: %s", bad);
     }
     if (!(m->envmap_scale >= 0 && m->envmap_scale <= 3.4028234663852886e38))
-        return fail(err, WL_ERROR_BAD_DATA, "environment scale %g is negative or not finite",
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "environment scale %g is negative or not finite",
                     m->envmap_scale);
     for (int i = 0; i < 16; i++)
         if (!isfinite(m->envmap_to_world[i]))
-            return fail(err, WL_ERROR_BAD_DATA, "environment-to-world entry %d is not finite", i);
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "environment-to-world entry %d is not finite", i);
     return WL_OK;
 }
 
@@ -357,28 +351,28 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
 {
     memset(v, 0, sizeof *v);
     if (size < WL_WLT_HEADER_BYTES)
-        return fail(err, WL_ERROR_BAD_DATA,
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                     "file is %zu bytes, shorter than the %d-byte header (truncated?)", size,
                     WL_WLT_HEADER_BYTES);
     if (memcmp(data, MAGIC_JOURNAL, 4) == 0)
-        return fail(err, WL_ERROR_BAD_DATA,
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                     "is an unfinished precompute journal, not a transport file (resume the "
                     "precompute to finish it)");
     if (memcmp(data, MAGIC_FILE, 4) != 0)
-        return fail(err, WL_ERROR_BAD_DATA, "not a wavelight transport file (no WLT1 magic)");
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "not a wavelight transport file (no WLT1 magic)");
     v->version = wl_get32(data, 4);
     if (v->version != WL_WLT_VERSION)
-        return fail(err, WL_ERROR_UNSUPPORTED,
+        return wl_wlt_fail(err, WL_ERROR_UNSUPPORTED,
                     "format version %u; this library reads version %d", v->version, WL_WLT_VERSION);
     uint32_t crc = wl_get32(data, HDR_CRC_AT);
     if (wl_crc32(0, data, HDR_CRC_AT) != crc)
-        return fail(err, WL_ERROR_BAD_DATA, "header checksum mismatch (corrupted header)");
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "header checksum mismatch (corrupted header)");
     if (wl_get32(data, 8) != WL_WLT_HEADER_BYTES)
-        return fail(err, WL_ERROR_BAD_DATA, "header size %u, expected %d", wl_get32(data, 8),
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "header size %u, expected %d", wl_get32(data, 8),
                     WL_WLT_HEADER_BYTES);
     header_decode_meta(data, &v->meta);
     if (data[384 + WL_WLT_PATH_MAX - 1] != 0)
-        return fail(err, WL_ERROR_BAD_DATA, "envmap name is not NUL-terminated");
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "envmap name is not NUL-terminated");
     wl_result r = check_meta(&v->meta, err);
     if (r != WL_OK) return r;
     const wl_wlt_meta *m = &v->meta;
@@ -391,22 +385,22 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
     v->columns = wl_get64(data, 72);
     const uint64_t N = 6ull * m->n * m->n;
     if (v->quantization != WL_WLT_QUANT_HALF)
-        return fail(err, WL_ERROR_UNSUPPORTED, "quantization %u is unknown (1: half x row scale)",
+        return wl_wlt_fail(err, WL_ERROR_UNSUPPORTED, "quantization %u is unknown (1: half x row scale)",
                     v->quantization);
     if (v->index_bytes != wl_wlt_index_bytes(m->n))
-        return fail(err, WL_ERROR_BAD_DATA, "index width %u bytes, expected %u for cube %u",
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "index width %u bytes, expected %u for cube %u",
                     v->index_bytes, wl_wlt_index_bytes(m->n), m->n);
     if (v->pixels != meta_pixels(m))
-        return fail(err, WL_ERROR_BAD_DATA, "pixel count %llu is not %u x %u",
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "pixel count %llu is not %u x %u",
                     (unsigned long long)v->pixels, m->width, m->height);
     if (v->rows > UINT32_MAX)
-        return fail(err, WL_ERROR_BAD_DATA, "row count %llu exceeds 2^32 - 1",
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "row count %llu exceeds 2^32 - 1",
                     (unsigned long long)v->rows);
     if ((uint64_t)v->tiles != (v->rows + m->tile_rows - 1) / m->tile_rows)
-        return fail(err, WL_ERROR_BAD_DATA, "tile count %u does not match %llu rows in tiles of %u",
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tile count %u does not match %llu rows in tiles of %u",
                     v->tiles, (unsigned long long)v->rows, m->tile_rows);
     for (size_t i = HDR_RESERVED_AT; i < HDR_CRC_AT; i++)
-        if (data[i]) return fail(err, WL_ERROR_BAD_DATA, "reserved header bytes are not zero");
+        if (data[i]) return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "reserved header bytes are not zero");
 
     const uint64_t expect[WL_WLT_SECTIONS] = {v->rows * ROW_BYTES, v->pixels * PIXEL_BYTES, N * 4,
                                               (uint64_t)v->tiles * TILE_BYTES, 0};
@@ -417,30 +411,30 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
         uint64_t off = wl_get64(data, SEC_TABLE_AT + 24 * s), bytes = wl_get64(data, SEC_TABLE_AT + 24 * s + 8);
         const char *name = wl_wlt_section_name(s);
         if (wl_get32(data, SEC_TABLE_AT + 24 * s + 20))
-            return fail(err, WL_ERROR_BAD_DATA, "section %s: reserved field is not zero", name);
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "section %s: reserved field is not zero", name);
         if (off % WL_WLT_ALIGN)
-            return fail(err, WL_ERROR_BAD_DATA, "section %s: offset %llu is not %d-byte aligned",
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "section %s: offset %llu is not %d-byte aligned",
                         name, (unsigned long long)off, WL_WLT_ALIGN);
         if (off < end)
-            return fail(err, WL_ERROR_BAD_DATA, "section %s: offset %llu overlaps what precedes it",
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "section %s: offset %llu overlaps what precedes it",
                         name, (unsigned long long)off);
         if (off > size || bytes > size - off)
-            return fail(err, WL_ERROR_BAD_DATA,
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                         "section %s: bytes %llu..%llu lie past the end of the %zu-byte file "
                         "(truncated?)", name, (unsigned long long)off,
                         (unsigned long long)(off + bytes), size);
         if (s != WL_WLT_SEC_BLOCKS && bytes != expect[s])
-            return fail(err, WL_ERROR_BAD_DATA, "section %s: %llu bytes, expected %llu", name,
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "section %s: %llu bytes, expected %llu", name,
                         (unsigned long long)bytes, (unsigned long long)expect[s]);
         if (wl_crc32(0, data + off, (size_t)bytes) != wl_get32(data, SEC_TABLE_AT + 24 * s + 16))
-            return fail(err, WL_ERROR_BAD_DATA, "section %s: checksum mismatch (corrupted)", name);
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "section %s: checksum mismatch (corrupted)", name);
         v->sec_offset[s] = off;
         v->sec_bytes[s] = bytes;
         *ptrs[s] = data + off;
         end = off + bytes;
     }
     if (end != size)
-        return fail(err, WL_ERROR_BAD_DATA, "%llu bytes follow the last section",
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "%llu bytes follow the last section",
                     (unsigned long long)(size - end));
 
     /* Rows: their pixel, and factors the resolve multiplies by. */
@@ -450,16 +444,16 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
         float a0 = wl_getf(p, 4), a1 = wl_getf(p, 8), a2 = wl_getf(p, 12), cov = wl_getf(p, 16),
               sc = wl_getf(p, 20);
         if (pix >= v->pixels)
-            return fail(err, WL_ERROR_BAD_DATA, "row %llu: pixel %u is out of range (%llu pixels)",
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "row %llu: pixel %u is out of range (%llu pixels)",
                         (unsigned long long)i, pix, (unsigned long long)v->pixels);
         if (!finite_nonneg(a0) || !finite_nonneg(a1) || !finite_nonneg(a2))
-            return fail(err, WL_ERROR_BAD_DATA, "row %llu: albedo is negative or not finite",
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "row %llu: albedo is negative or not finite",
                         (unsigned long long)i);
         if (!(cov >= 0.0f && cov <= 1.0f))
-            return fail(err, WL_ERROR_BAD_DATA, "row %llu: coverage %g is not in [0, 1]",
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "row %llu: coverage %g is not in [0, 1]",
                         (unsigned long long)i, (double)cov);
         if (!finite_nonneg(sc))
-            return fail(err, WL_ERROR_BAD_DATA, "row %llu: scale is negative or not finite",
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "row %llu: scale is negative or not finite",
                         (unsigned long long)i);
     }
     /* Pixels: each range holds only that pixel's rows and the ranges cover every row, so they
@@ -469,23 +463,23 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
         uint32_t first = wl_get32(v->pixels_data, PIXEL_BYTES * p),
                  count = wl_get32(v->pixels_data, PIXEL_BYTES * p + 4);
         if (count == 0 && first != 0)
-            return fail(err, WL_ERROR_BAD_DATA, "pixel %llu: no rows but first row %u",
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "pixel %llu: no rows but first row %u",
                         (unsigned long long)p, first);
         if ((uint64_t)first + count > v->rows)
-            return fail(err, WL_ERROR_BAD_DATA, "pixel %llu: rows %u..%llu are out of range",
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "pixel %llu: rows %u..%llu are out of range",
                         (unsigned long long)p, first, (unsigned long long)first + count);
         for (uint32_t r2 = first; r2 < first + count; r2++)
             if (wl_get32(v->rows_data, ROW_BYTES * (uint64_t)r2) != p)
-                return fail(err, WL_ERROR_BAD_DATA, "pixel %llu: its row %u belongs to pixel %u",
+                return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "pixel %llu: its row %u belongs to pixel %u",
                             (unsigned long long)p, r2, wl_get32(v->rows_data, ROW_BYTES * (uint64_t)r2));
         covered += count;
     }
     if (covered != v->rows)
-        return fail(err, WL_ERROR_BAD_DATA, "pixel ranges cover %llu rows of %llu",
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "pixel ranges cover %llu rows of %llu",
                     (unsigned long long)covered, (unsigned long long)v->rows);
     for (uint64_t i = 0; i < N; i++)
         if (!finite_nonneg(wl_getf(v->importance_data, 4 * i)))
-            return fail(err, WL_ERROR_BAD_DATA, "importance %llu is negative or not finite",
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "importance %llu is negative or not finite",
                         (unsigned long long)i);
 
     /* Tiles: contiguous blocks in order. Each column is a dense slab or sparse packed entries,
@@ -501,15 +495,15 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
                                                                : v->rows - (uint64_t)t * m->tile_rows);
         const uint32_t slab_words = wl_wlt_slab_halves(nrows) / 2;
         if (off != at)
-            return fail(err, WL_ERROR_BAD_DATA, "tile %u: block at %llu, expected %llu", t,
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tile %u: block at %llu, expected %llu", t,
                         (unsigned long long)off, (unsigned long long)at);
         if (nc > N || (uint64_t)nw > (uint64_t)nc * (nrows > slab_words ? nrows : slab_words) ||
             (nw == 0) != (nc == 0))
-            return fail(err, WL_ERROR_BAD_DATA,
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                         "tile %u: %u columns and %u payload words are impossible", t, nc, nw);
         uint64_t bytes = wl_wlt_block_bytes(nc, nw, v->index_bytes);
         if (bytes > v->sec_bytes[WL_WLT_SEC_BLOCKS] - at)
-            return fail(err, WL_ERROR_BAD_DATA, "tile %u: block runs past the blocks section", t);
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tile %u: block runs past the blocks section", t);
         const uint8_t *b = v->blocks_data + off;
         uint64_t desc_at, payload_at;
         wl_wlt_block_parts(nc, v->index_bytes, &desc_at, &payload_at);
@@ -521,17 +515,17 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
             uint32_t word = wl_get32(b, desc_at + 4 * (uint64_t)c), cend = word & ~WL_WLT_DENSE_FLAG;
             int dense = (word & WL_WLT_DENSE_FLAG) != 0;
             if (col >= N || (c > 0 && col <= prev_col))
-                return fail(err, WL_ERROR_BAD_DATA,
+                return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                             "tile %u: column %u (index %u) is out of range or not ascending", t, c,
                             col);
             if (cend <= prev_end || cend > nw)
-                return fail(err, WL_ERROR_BAD_DATA,
+                return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                             "tile %u: column %u ends at word %u (not monotonic or past %u)", t, c,
                             cend, nw);
             uint32_t count = 0;
             if (dense) {
                 if (cend - prev_end != slab_words)
-                    return fail(err, WL_ERROR_BAD_DATA,
+                    return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                                 "tile %u: column %u is flagged dense but its slab is %u words, not "
                                 "%u", t, col, cend - prev_end, slab_words);
                 const uint8_t *slab = pl + 4 * (uint64_t)prev_end;
@@ -540,21 +534,21 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
                     memcpy(&h, slab + 2 * (size_t)r2, 2);
                     if (h == 0) continue;
                     if (r2 >= nrows)
-                        return fail(err, WL_ERROR_BAD_DATA,
+                        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                                     "tile %u: column %u has a value in padding row %u", t, col, r2);
                     if (!half_finite(h) || h == 0x8000u)
-                        return fail(err, WL_ERROR_BAD_DATA,
+                        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                                     "tile %u: column %u holds a non-finite value or -0", t, col);
                     count++;
                 }
                 if ((uint64_t)count * D <= nrows)
-                    return fail(err, WL_ERROR_BAD_DATA,
+                    return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                                 "tile %u: column %u is flagged dense with %u of %u rows (divisor "
                                 "%u: it must be sparse)", t, col, count, nrows, D);
             } else {
                 count = cend - prev_end;
                 if ((uint64_t)count * D > nrows)
-                    return fail(err, WL_ERROR_BAD_DATA,
+                    return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                                 "tile %u: column %u is flagged sparse with %u of %u rows (divisor "
                                 "%u: it must be dense)", t, col, count, nrows, D);
                 int prev_row = -1;
@@ -563,12 +557,12 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
                     uint32_t row = w >> 16;
                     uint16_t h = (uint16_t)(w & 0xffffu);
                     if (row >= nrows || (int)row <= prev_row)
-                        return fail(err, WL_ERROR_BAD_DATA,
+                        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                                     "tile %u: column %u has row %u out of range or repeated", t,
                                     col, row);
                     prev_row = (int)row;
                     if (!half_finite(h) || (h & 0x7fffu) == 0)
-                        return fail(err, WL_ERROR_BAD_DATA,
+                        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                                     "tile %u: column %u holds a non-finite or zero value", t, col);
                 }
             }
@@ -577,18 +571,18 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
             prev_end = cend;
         }
         if (prev_end != nw)
-            return fail(err, WL_ERROR_BAD_DATA, "tile %u: columns hold %u payload words, not %u", t,
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tile %u: columns hold %u payload words, not %u", t,
                         prev_end, nw);
         for (uint64_t i = payload_at + 4ull * nw; i < bytes; i++)
-            if (b[i]) return fail(err, WL_ERROR_BAD_DATA, "tile %u: padding is not zero", t);
+            if (b[i]) return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tile %u: padding is not zero", t);
         at += bytes;
         cols += nc;
     }
     if (at != v->sec_bytes[WL_WLT_SEC_BLOCKS])
-        return fail(err, WL_ERROR_BAD_DATA, "blocks section is %llu bytes but the tiles use %llu",
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "blocks section is %llu bytes but the tiles use %llu",
                     (unsigned long long)v->sec_bytes[WL_WLT_SEC_BLOCKS], (unsigned long long)at);
     if (nnz != v->nnz || cols != v->columns)
-        return fail(err, WL_ERROR_BAD_DATA, "tiles hold %llu entries in %llu columns; the header "
+        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tiles hold %llu entries in %llu columns; the header "
                     "says %llu in %llu", (unsigned long long)nnz, (unsigned long long)cols,
                     (unsigned long long)v->nnz, (unsigned long long)v->columns);
     return WL_OK;
@@ -637,7 +631,7 @@ void wl_wlt_journal_abort(wl_wlt_journal *j)
 
 static wl_result io_fail(wl_wlt_error *err, const char *what, const char *path)
 {
-    return fail(err, WL_ERROR_IO, "%s %s: %s", what, path, strerror(errno));
+    return wl_wlt_fail(err, WL_ERROR_IO, "%s %s: %s", what, path, strerror(errno));
 }
 
 static size_t payload_bytes(size_t rows, uint64_t nnz, uint64_t N)
@@ -650,7 +644,7 @@ static wl_result note_pixel(wl_wlt_journal *j, uint32_t pix, wl_wlt_error *err)
 {
     if ((int64_t)pix == j->last_pixel) return WL_OK;
     if (j->seen[pix >> 3] & (1u << (pix & 7)))
-        return fail(err, WL_ERROR_INVALID_ARGUMENT,
+        return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT,
                     "rows of pixel %u are not consecutive (it reappears after pixel %lld)", pix,
                     (long long)j->last_pixel);
     j->seen[pix >> 3] |= (uint8_t)(1u << (pix & 7));
@@ -665,23 +659,23 @@ static wl_result check_chunk(const wl_wlt_journal *j, const wl_wlt_chunk *c, wl_
     for (size_t r = 0; r < c->rows; r++) {
         const wl_wlt_row_info *in = &c->info[r];
         if (in->pixel >= j->pixels)
-            return fail(err, WL_ERROR_INVALID_ARGUMENT, "row %zu: pixel %u out of range (%llu)",
+            return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT, "row %zu: pixel %u out of range (%llu)",
                         j->rows + r, in->pixel, (unsigned long long)j->pixels);
         if (!finite_nonneg(in->albedo[0]) || !finite_nonneg(in->albedo[1]) ||
             !finite_nonneg(in->albedo[2]) || !(in->coverage >= 0.0f && in->coverage <= 1.0f) ||
             !finite_nonneg(c->scale[r]))
-            return fail(err, WL_ERROR_INVALID_ARGUMENT,
+            return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT,
                         "row %zu: albedo, coverage or scale out of range", j->rows + r);
         if (c->nnz[r] > j->N)
-            return fail(err, WL_ERROR_INVALID_ARGUMENT, "row %zu: %u coefficients of %llu",
+            return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT, "row %zu: %u coefficients of %llu",
                         j->rows + r, c->nnz[r], (unsigned long long)j->N);
         for (uint32_t e = 0; e < c->nnz[r]; e++) {
             if (idx[e] >= j->N || (e && idx[e] <= idx[e - 1]))
-                return fail(err, WL_ERROR_INVALID_ARGUMENT,
+                return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT,
                             "row %zu: coefficient indices out of range or not ascending",
                             j->rows + r);
             if (!half_finite(val[e]))
-                return fail(err, WL_ERROR_INVALID_ARGUMENT, "row %zu: non-finite value",
+                return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT, "row %zu: non-finite value",
                             j->rows + r);
         }
         idx += c->nnz[r];
@@ -689,7 +683,7 @@ static wl_result check_chunk(const wl_wlt_journal *j, const wl_wlt_chunk *c, wl_
     }
     for (uint64_t i = 0; i < j->N; i++)
         if (!(c->importance[i] >= 0.0 && isfinite(c->importance[i])))
-            return fail(err, WL_ERROR_INVALID_ARGUMENT, "importance %llu is negative or not finite",
+            return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT, "importance %llu is negative or not finite",
                         (unsigned long long)i);
     return WL_OK;
 }
@@ -740,7 +734,7 @@ wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int 
         return WL_ERROR_INVALID_ARGUMENT;
     }
     wl_wlt_journal *j = calloc(1, sizeof *j);
-    if (!j) return fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+    if (!j) return wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     j->meta = meta;
     j->N = 6ull * meta.n * meta.n;
     j->pixels = meta_pixels(&meta);
@@ -750,7 +744,7 @@ wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int 
     j->seen = calloc((size_t)(j->pixels + 7) / 8, 1);
     if (!j->path || !j->jpath || !j->seen) {
         journal_free(j);
-        return fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+        return wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     }
     uint8_t hdr[WL_WLT_HEADER_BYTES];
     layout empty;
@@ -761,7 +755,7 @@ wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int 
         uint8_t old[WL_WLT_HEADER_BYTES];
         if (fread(old, 1, sizeof old, j->f) != sizeof old || memcmp(old, hdr, sizeof hdr)) {
             journal_free(j);
-            return fail(err, WL_ERROR_BAD_DATA,
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
                         "journal %s.partial belongs to another job (its header differs); remove "
                         "it or start without resume", path);
         }
@@ -789,7 +783,7 @@ wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int 
         free(payload);
         if (rc == -2) {
             journal_free(j);
-            return fail(err, WL_ERROR_BAD_DATA, "journal %s.partial is inconsistent; remove it",
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "journal %s.partial is inconsistent; remove it",
                         path);
         }
         /* A torn record (killed mid-write) is dropped: its chunk is computed again. */
@@ -816,21 +810,21 @@ wl_result wl_wlt_journal_append(wl_wlt_journal *j, const wl_wlt_chunk *c, wl_wlt
 {
     if (c->rows == 0) return WL_OK;
     if (j->closed_short)
-        return fail(err, WL_ERROR_INVALID_ARGUMENT,
+        return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT,
                     "a chunk of fewer than %u rows was the last one; no rows may follow",
                     j->meta.chunk_rows);
     if (c->rows > j->meta.chunk_rows)
-        return fail(err, WL_ERROR_INVALID_ARGUMENT, "chunk of %zu rows exceeds chunk_rows %u",
+        return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT, "chunk of %zu rows exceeds chunk_rows %u",
                     c->rows, j->meta.chunk_rows);
     if (j->rows + c->rows > UINT32_MAX)
-        return fail(err, WL_ERROR_INVALID_ARGUMENT, "more than 2^32 - 1 rows");
+        return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT, "more than 2^32 - 1 rows");
     wl_result r = check_chunk(j, c, err);
     if (r != WL_OK) return r;
     uint64_t nnz = 0;
     for (size_t i = 0; i < c->rows; i++) nnz += c->nnz[i];
     size_t bytes = payload_bytes(c->rows, nnz, j->N);
     uint8_t *p = calloc(1, bytes);
-    if (!p) return fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory (%zu bytes)", bytes);
+    if (!p) return wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory (%zu bytes)", bytes);
     /* Pixel order is checked before anything is written, so a refused chunk leaves no trace. */
     int64_t last = j->last_pixel;
     for (size_t i = 0; i < c->rows; i++) {
@@ -1085,7 +1079,7 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
     int fd = -1;
     wl_result r = WL_OK;
     if (!tmp || !pix || !imp || !tiles || !tb.count || !tb.cols || !rs.buf || !bs.buf) {
-        r = fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+        r = wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
         goto done;
     }
     if (fflush(j->f) || !(in = fopen(j->jpath, "rb")) ||
@@ -1106,7 +1100,7 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
         uint32_t nrows = 0;
         size_t bytes = 0;
         if (read_record(in, N, m->chunk_rows, &payload, &pcap, &nrows, &bytes) != 1) {
-            r = fail(err, WL_ERROR_BAD_DATA, "journal %s changed or is corrupt at record %zu",
+            r = wl_wlt_fail(err, WL_ERROR_BAD_DATA, "journal %s changed or is corrupt at record %zu",
                      j->jpath, rec);
             goto done;
         }
@@ -1123,7 +1117,7 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
             if (pix[2 * p + 1] == 0) pix[2 * p] = (uint32_t)row;
             pix[2 * p + 1]++;
             if (tb_reserve(&tb, k)) {
-                r = fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+                r = wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
                 goto done;
             }
             for (uint32_t e = 0; e < k; e++) {
@@ -1131,7 +1125,7 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
                 memcpy(&tb.e_val[tb.ne], val + 2 * (size_t)e, 2);
                 tb.e_row[tb.ne] = (uint8_t)tb.rows;
                 if (tb.e_col[tb.ne] >= N) {
-                    r = fail(err, WL_ERROR_BAD_DATA, "journal %s: index out of range", j->jpath);
+                    r = wl_wlt_fail(err, WL_ERROR_BAD_DATA, "journal %s: index out of range", j->jpath);
                     goto done;
                 }
                 /* a zero contributes nothing; dropping it keeps slabs' zeros meaning "absent" */
@@ -1145,7 +1139,7 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
                 int ok = 1;
                 uint64_t b = tb_emit(&tb, &nc, &nw, &ok);
                 if (!ok) {
-                    r = fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+                    r = wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
                     goto done;
                 }
                 wl_put64(tiles, TILE_BYTES * (size_t)tile, block_at);
@@ -1173,7 +1167,7 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
     header_encode(hdr, MAGIC_FILE, m, &l);
     out_stream hs = {fd, 0, 0, malloc(1 << 20), 0, 1 << 20, 0};
     if (!hs.buf) {
-        r = fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+        r = wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
         goto done;
     }
     /* Everything between sections is zero padding, so equal inputs give equal bytes. */

@@ -42,6 +42,13 @@ typedef struct wl_wlt_error {
     wl_result code;
     char message[512];
 } wl_wlt_error;
+/* Fills err (if not NULL) with code and the printf-formatted message; returns code. The file
+ * parsers that need no device (.wlt, .sh, .miss) report through it. */
+wl_result wl_wlt_fail(wl_wlt_error *err, wl_result code, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
 
 /* What the precompute knows before the first row: it identifies the job (a resumed journal must
  * carry the same bytes) and is copied into the final header. */

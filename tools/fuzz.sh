@@ -42,12 +42,16 @@ if [ "$mode" = merge ]; then
   # Everything the seeds and the working corpus cover, in the fewest inputs, back into the tree.
   tmp=$(mktemp -d)
   "$bin" -merge=1 "${opts[@]}" "$tmp" "$seeds" "$corpus" >"$build/logs/merge-$target.log" 2>&1
+  # libFuzzer names what it keeps by the SHA-1 of its content: skip what the tree already has.
+  declare -A have
+  for f in "$seeds"/*; do have[$(sha1sum <"$f" | cut -c1-40)]=1; done
   n=0
   for f in "$tmp"/*; do
     [ -e "$f" ] || continue
-    name=$(basename "$f")
-    [ -e "$seeds/found-$name" ] || [ -n "$(cmp -s "$f" "$seeds"/* 2>/dev/null && echo same)" ] ||
-      { cp "$f" "$seeds/found-${name:0:16}"; n=$((n + 1)); }
+    h=$(basename "$f")
+    [ -n "${have[$h]:-}" ] && continue
+    cp "$f" "$seeds/found-${h:0:16}"
+    n=$((n + 1))
   done
   rm -rf "$tmp"
   echo "merge $target: $n new inputs in tests/fuzz/corpus/$target ($(ls "$seeds" | wc -l) in all)"

@@ -54,4 +54,19 @@ static inline void fuzz_check_refusal(wl_result r, const char *message)
     if (r <= WL_OK || r > WL_ERROR_CANCELLED || !message || !message[0]) __builtin_trap();
 }
 
+/* Runs an input as it is, then again after fix (which recomputes its checksums in a copy), so
+ * that a harness reaches both the checksum checks and the checks behind them. */
+static inline void fuzz_as_is_and_fixed(const uint8_t *data, size_t size,
+                                        void (*run)(const uint8_t *, size_t),
+                                        void (*fix)(uint8_t *, size_t))
+{
+    run(data, size);
+    uint8_t *fixed = malloc(size ? size : 1);
+    if (!fixed) return;
+    memcpy(fixed, data, size);
+    fix(fixed, size);
+    run(fixed, size);
+    free(fixed);
+}
+
 #endif

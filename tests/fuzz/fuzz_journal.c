@@ -107,12 +107,6 @@ static void resume(const uint8_t *records, size_t size)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    resume(data, size);
-    uint8_t *fixed = malloc(size ? size : 1);
-    if (!fixed) return 0;
-    memcpy(fixed, data, size);
-    fix_records(fixed, size);
-    resume(fixed, size);
-    free(fixed);
+    fuzz_as_is_and_fixed(data, size, resume, fix_records);
     return 0;
 }

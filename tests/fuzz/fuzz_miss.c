@@ -30,15 +30,14 @@ static void parse_and_walk(const uint8_t *d, size_t size)
     }
 }
 
+/* The checksum is the file's last 4 bytes, over everything before them. */
+static void fix_checksum(uint8_t *b, size_t size)
+{
+    if (size >= 4) wl_put32(b, size - 4, wl_crc32(0, b, size - 4));
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    parse_and_walk(data, size);
-    if (size < WL_MISS_HEADER_BYTES + 4) return 0;
-    uint8_t *fixed = malloc(size);
-    if (!fixed) return 0;
-    memcpy(fixed, data, size);
-    wl_put32(fixed, size - 4, wl_crc32(0, fixed, size - 4)); /* past the checksum, to the checks */
-    parse_and_walk(fixed, size);
-    free(fixed);
+    fuzz_as_is_and_fixed(data, size, parse_and_walk, fix_checksum);
     return 0;
 }

@@ -78,12 +78,6 @@ static void fix_checksums(uint8_t *b, size_t size)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    parse_and_walk(data, size);
-    uint8_t *fixed = malloc(size ? size : 1);
-    if (!fixed) return 0;
-    memcpy(fixed, data, size);
-    fix_checksums(fixed, size);
-    parse_and_walk(fixed, size);
-    free(fixed);
+    fuzz_as_is_and_fixed(data, size, parse_and_walk, fix_checksums);
     return 0;
 }

@@ -27,9 +27,9 @@ seeds=$root/tests/fuzz/corpus/$target
 mkdir -p "$corpus" "$build/findings/$target" "$build/logs" "$build/pocl-cache"
 export POCL_CACHE_DIR=$build/pocl-cache
 asan=detect_leaks=1:allocator_may_return_null=1
-[ "$target" = env ] && asan=$asan:fast_unwind_on_malloc=0 # OIIO's PNG leak, tests/lsan.supp
+[ "$target" = env ] && asan=$asan:fast_unwind_on_malloc=0 # OIIO's PNG leak, tests/fuzz/lsan.supp
 export ASAN_OPTIONS=${ASAN_OPTIONS:-$asan}
-export LSAN_OPTIONS=suppressions=$root/tests/lsan.supp:print_suppressions=0
+export LSAN_OPTIONS=suppressions=$root/tests/fuzz/lsan.supp:print_suppressions=0
 case $target in
   scene) opts=(-max_len=16384 "-dict=$root/tests/fuzz/scene.dict") ;;
   mesh)  opts=(-max_len=8192 "-dict=$root/tests/fuzz/mesh.dict") ;;

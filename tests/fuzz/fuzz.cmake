@@ -32,8 +32,10 @@ foreach(_entry IN LISTS _wl_fuzz_targets)
   _wl_fuzz_link(replay_${_t} ${_how})
   add_test(NAME replay_${_t} COMMAND replay_${_t} ${_wl_fuzz}/corpus/${_t})
   set(_env ${WL_TEST_ENV})
+  list(FILTER _env EXCLUDE REGEX "^LSAN_OPTIONS=")
+  list(APPEND _env "LSAN_OPTIONS=suppressions=${_wl_fuzz}/lsan.supp:print_suppressions=0")
   if(_t STREQUAL "env")
-    list(APPEND _env "ASAN_OPTIONS=fast_unwind_on_malloc=0") # see tests/lsan.supp
+    list(APPEND _env "ASAN_OPTIONS=fast_unwind_on_malloc=0") # see tests/fuzz/lsan.supp
   endif()
   set_tests_properties(replay_${_t} PROPERTIES ENVIRONMENT "${_env}" LABELS "unit;fuzz"
     TIMEOUT 600)

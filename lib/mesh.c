@@ -64,12 +64,13 @@ static unsigned ply_type_bytes(const char *t)
     return 0;
 }
 
-/* Assimp 5.2's PLY reader trusts the header's element counts: a header that declares far more
- * elements than the file holds makes it allocate for them and, on some inputs, never return.
- * So before Assimp sees a PLY, its header (which must end within its first 4 KiB) is read here
- * and every element is charged the fewest bytes it can take (binary: its fixed properties and
- * list counts; ASCII: two characters per value); the total must fit in the bytes after the
- * header. NULL if it fits, else what is wrong, in why. */
+/* Assimp 5.2's PLY reader trusts the header: one that declares far more elements than the file
+ * holds makes it allocate for them, and one with a line it does not know can make it read
+ * forever. So before Assimp sees a PLY, its header (which must end within its first 4 KiB) is
+ * read here: every line must be one of the grammar's, properties follow an element, and every
+ * element is charged the fewest bytes it can take (binary: its fixed properties and list counts;
+ * ASCII: two characters per value); the total must fit in the bytes after the header. NULL if it
+ * does, else what is wrong, in why. */
 static const char *ply_header_problem(const char *head, uint64_t file_bytes, char *why,
                                       size_t cap)
 {
@@ -86,6 +87,17 @@ static const char *ply_header_problem(const char *head, uint64_t file_bytes, cha
         char buf[256] = {0}, a[64] = {0}, b[64] = {0}, c[64] = {0}, d[64] = {0};
         memcpy(buf, line, len < sizeof buf - 1 ? len : sizeof buf - 1);
         int k = sscanf(buf, "%63s %63s %63s %63s", a, b, c, d);
+        /* Assimp skips what it does not know and can then read forever (a mangled "element"
+         * line was enough): every line must be one the PLY grammar has. */
+        if (k >= 1 && strcmp(a, "ply") && strcmp(a, "format") && strcmp(a, "comment") &&
+            strcmp(a, "obj_info") && strcmp(a, "element") && strcmp(a, "property")) {
+            snprintf(why, cap, "PLY header: unknown line \"%.60s\"", buf);
+            return why;
+        }
+        if (k >= 1 && strcmp(a, "property") == 0 && !in_element) {
+            snprintf(why, cap, "PLY header: a property before any element");
+            return why;
+        }
         if (k >= 1 && strcmp(a, "element") == 0) {
             if (in_element) need += count * per;
             char *e;

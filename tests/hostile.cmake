@@ -42,6 +42,8 @@ wl_hostile(ply_index "bad_index.ply\": Validation failed: .* is out of range"
   ${_pre} ${_h}/bad_index.xml ${_o})
 wl_hostile(ply_empty_faces "empty_faces.ply\": face 0 of mesh 0 has no vertices"
   ${_pre} ${_h}/empty_faces.xml ${_o})
+wl_hostile(ply_mangled "mangled.ply\": PLY header: unknown line \"elemeXt vertex 3\""
+  ${_pre} ${_h}/mangled.xml ${_o})
 wl_hostile(ply_count "huge_count.ply\": its PLY header declares elements needing at least"
   ${_pre} ${_h}/huge_count.xml ${_o})
 wl_hostile(exr_size "huge.exr: its header claims 65536x46000 pixels, more than this library reads"

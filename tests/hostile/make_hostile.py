@@ -77,6 +77,11 @@ def scenes(out):
           "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n0\n0\n")
     write(out, "empty_faces.xml", '<scene version="3.0.0"><shape type="ply">'
           '<string name="filename" value="empty_faces.ply"/></shape></scene>')
+    # A mangled "element" line (found by fuzz_mesh): Assimp's PLY reader never returned.
+    write(out, "mangled.ply", "ply\nformat ascii 1.0\nelemeXt vertex 3\nproperty float x\n"
+          "property float y\nproperty float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n")
+    write(out, "mangled.xml", '<scene version="3.0.0"><shape type="ply">'
+          '<string name="filename" value="mangled.ply"/></shape></scene>')
     # A PLY header that claims far more elements than the file holds (Assimp allocated for them).
     write(out, "huge_count.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n"
           "property float x\nproperty float y\nproperty float z\nelement face 1\n"

@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 #include "scene.h"
 #include "wl_internal.h"
@@ -148,11 +149,17 @@ static wl_result load_file(wl_context ctx, const char *path, int ordered, wl_mes
     long file_bytes = fseek(f, 0, SEEK_END) == 0 ? ftell(f) : -1;
     fclose(f);
     head[got] = 0;
+    /* Assimp reads a file as PLY by its extension or by a "ply" in any case at its start: both
+     * get the header guard, which wants the exact first line the format has. */
+    size_t plen = strlen(path);
+    int ply = (plen >= 4 && strcasecmp(path + plen - 4, ".ply") == 0) ||
+              (got >= 3 && strncasecmp(head, "ply", 3) == 0);
     char why[256];
-    const char *bad = got >= 3 && memcmp(head, "ply", 3) == 0
-                          ? ply_header_problem(head, file_bytes < 0 ? got : (uint64_t)file_bytes, why,
-                                               sizeof why)
-                          : NULL;
+    const char *bad = NULL;
+    if (ply && strncmp(head, "ply\n", 4) != 0 && strncmp(head, "ply\r\n", 5) != 0)
+        bad = "a PLY file must start with the line \"ply\"";
+    else if (ply)
+        bad = ply_header_problem(head, file_bytes < 0 ? got : (uint64_t)file_bytes, why, sizeof why);
     if (bad) return wl_fail(ctx, WL_ERROR_BAD_DATA, "cannot read mesh file \"%s\": %s", path, bad);
 
     /* Triangulate like Mitsuba's loaders; join identical vertices because Mitsuba's OBJ loader

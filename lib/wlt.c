@@ -977,7 +977,7 @@ static uint64_t tb_emit(tile_builder *b, uint32_t *nc_out, uint32_t *nw_out, int
         b->block_cap = (size_t)bytes;
     }
     if (bytes) memset(b->block, 0, (size_t)bytes); /* an empty tile has no block yet */
-    uint8_t *pl = b->block + payload_at;
+    uint8_t *pl = b->block ? b->block + payload_at : NULL; /* an empty first tile: no block */
     uint32_t run = 0;
     for (uint32_t c = 0; c < nc; c++) {
         uint32_t col = b->cols[c], k = b->count[col];

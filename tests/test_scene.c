@@ -644,6 +644,18 @@ static void test_hostile(wl_context ctx)
              HEAD "<shape type=\"ply\"><string name=\"filename\" value=\"huge_count.ply\"/></shape>\n"
                   "</scene>\n",
              0, WL_ERROR_BAD_DATA, "huge_count.ply", "needing at least 48000000000 bytes, but only 10 follow");
+    /* Assimp reads these as PLY too (any case, or by the extension) and hung on some: the
+     * header guard sees them all. */
+    write_file("case.ply", "pLy\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n");
+    load_tmp(ctx, "case.xml",
+             HEAD "<shape type=\"ply\"><string name=\"filename\" value=\"case.ply\"/></shape>\n"
+                  "</scene>\n",
+             0, WL_ERROR_BAD_DATA, "case.ply", "must start with the line \"ply\"");
+    write_file("grammar.ply", "ply\nformat ascii 1.0\nelemeXt vertex 3\nproperty float x\nend_header\n");
+    load_tmp(ctx, "grammar.xml",
+             HEAD "<shape type=\"ply\"><string name=\"filename\" value=\"grammar.ply\"/></shape>\n"
+                  "</scene>\n",
+             0, WL_ERROR_BAD_DATA, "grammar.ply", "unknown line \"elemeXt");
     write_file("bad_index.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
                "property float y\nproperty float z\nelement face 1\n"
                "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 1000000\n");

@@ -72,13 +72,32 @@ static unsigned ply_type_bytes(const char *t)
  * element is charged the fewest bytes it can take (binary: its fixed properties and list counts;
  * ASCII: two characters per value); the total must fit in the bytes after the header. NULL if it
  * does, else what is wrong, in why. */
-static const char *ply_header_problem(const char *head, uint64_t file_bytes, char *why,
-                                      size_t cap)
+/* A PLY header as far as the byte layout goes: per element its count and properties (list:
+ * count type and item sizes; else one fixed size). */
+#define PLY_MAX_ELEMENTS 16
+#define PLY_MAX_PROPS 64
+typedef struct ply_layout {
+    int ascii, big_endian;
+    uint64_t body_at; /* the first byte after the header's line end */
+    unsigned elements;
+    struct {
+        uint64_t count;
+        unsigned props;
+        unsigned char list_count[PLY_MAX_PROPS], size[PLY_MAX_PROPS]; /* list_count 0: fixed */
+    } e[PLY_MAX_ELEMENTS];
+} ply_layout;
+
+static const char *ply_header_problem(const char *head, uint64_t file_bytes, ply_layout *lay,
+                                      char *why, size_t cap)
 {
+    memset(lay, 0, sizeof *lay);
     const char *end = strstr(head, "end_header");
     if (!end) return "PLY header without end_header in its first 4 KiB";
     const char *format = strstr(head, "\nformat ascii");
     int ascii = format && format < end; /* else binary, charged its larger sizes */
+    const char *big = strstr(head, "\nformat binary_big_endian");
+    lay->ascii = ascii;
+    lay->big_endian = big && big < end;
     uint64_t need = 0, count = 0, per = 0;
     int in_element = 0;
     const char *line = head;
@@ -110,13 +129,28 @@ static const char *ply_header_problem(const char *head, uint64_t file_bytes, cha
             }
             per = 0;
             in_element = 1;
+            if (lay->elements == PLY_MAX_ELEMENTS) {
+                snprintf(why, cap, "PLY header: more than %d elements", PLY_MAX_ELEMENTS);
+                return why;
+            }
+            lay->e[lay->elements++].count = count;
         } else if (k >= 1 && strcmp(a, "property") == 0 && in_element) {
-            unsigned bytes = strcmp(b, "list") == 0 ? ply_type_bytes(c) : ply_type_bytes(b);
-            if (!bytes) {
+            int list = strcmp(b, "list") == 0;
+            unsigned bytes = list ? ply_type_bytes(c) : ply_type_bytes(b);
+            unsigned item = list ? ply_type_bytes(d) : bytes;
+            if (!bytes || !item) {
                 snprintf(why, cap, "PLY header: unknown property type in \"%.60s\"", buf);
                 return why;
             }
             per += ascii ? 2 : bytes;
+            unsigned el = lay->elements - 1, pr = lay->e[el].props;
+            if (pr == PLY_MAX_PROPS) {
+                snprintf(why, cap, "PLY header: more than %d properties in an element", PLY_MAX_PROPS);
+                return why;
+            }
+            lay->e[el].list_count[pr] = (unsigned char)(list ? bytes : 0);
+            lay->e[el].size[pr] = (unsigned char)item;
+            lay->e[el].props++;
         }
         if (!nl) break;
         line = nl + 1;
@@ -124,7 +158,12 @@ static const char *ply_header_problem(const char *head, uint64_t file_bytes, cha
     if (in_element) need += count * per;
     const char *data = end + strlen("end_header");
     data += *data == '\r';
-    data += *data == '\n';
+    if (*data != '\n' || (end > head && end[-1] != '\n')) {
+        snprintf(why, cap, "PLY header: end_header is not a line of its own");
+        return why;
+    }
+    data++;
+    lay->body_at = (uint64_t)(data - head);
     uint64_t body = file_bytes - (uint64_t)(data - head);
     if (need > body) {
         snprintf(why, cap,
@@ -134,6 +173,48 @@ static const char *ply_header_problem(const char *head, uint64_t file_bytes, cha
         return why;
     }
     return NULL;
+}
+
+/* Assimp's binary PLY reader trusts the list counts it reads: a count that runs past the end of
+ * the file makes it read there. So a binary file's every element is walked here first, each list
+ * count read and its items charged, and the walk must end inside the file. */
+static const char *ply_binary_problem(const uint8_t *d, uint64_t size, const ply_layout *lay,
+                                      char *why, size_t cap)
+{
+    uint64_t at = lay->body_at;
+    for (unsigned el = 0; el < lay->elements; el++) {
+        unsigned fixed = 0, lists = 0;
+        for (unsigned p = 0; p < lay->e[el].props; p++) {
+            if (lay->e[el].list_count[p]) lists++;
+            else fixed += lay->e[el].size[p];
+        }
+        if (!lists) { /* no counts to read: the whole element at once */
+            if (lay->e[el].count * fixed > size - at) goto past;
+            at += lay->e[el].count * fixed;
+            continue;
+        }
+        for (uint64_t i = 0; i < lay->e[el].count; i++)
+            for (unsigned p = 0; p < lay->e[el].props; p++) {
+                unsigned cb = lay->e[el].list_count[p], sz = lay->e[el].size[p];
+                if (!cb) {
+                    if (sz > size - at) goto past;
+                    at += sz;
+                    continue;
+                }
+                if (cb > size - at) goto past;
+                uint64_t n = 0;
+                for (unsigned b = 0; b < cb; b++) /* counts are unsigned in practice; read so */
+                    n |= (uint64_t)d[at + (lay->big_endian ? cb - 1 - b : b)] << (8 * b);
+                at += cb;
+                if (n > (size - at) / sz) goto past;
+                at += n * sz;
+            }
+    }
+    return NULL;
+past:
+    snprintf(why, cap, "its binary PLY data ends before the elements its header declares "
+             "(truncated, or a list count past the end)");
+    return why;
 }
 
 static wl_result load_file(wl_context ctx, const char *path, int ordered, wl_mesh *out)
@@ -158,8 +239,17 @@ static wl_result load_file(wl_context ctx, const char *path, int ordered, wl_mes
     const char *bad = NULL;
     if (ply && strncmp(head, "ply\n", 4) != 0 && strncmp(head, "ply\r\n", 5) != 0)
         bad = "a PLY file must start with the line \"ply\"";
-    else if (ply)
-        bad = ply_header_problem(head, file_bytes < 0 ? got : (uint64_t)file_bytes, why, sizeof why);
+    ply_layout lay;
+    if (!bad && ply)
+        bad = ply_header_problem(head, file_bytes < 0 ? got : (uint64_t)file_bytes, &lay, why,
+                                 sizeof why);
+    if (!bad && ply && !lay.ascii) {
+        const uint8_t *d;
+        size_t size;
+        WL_CHECK(wl_file_map(ctx, path, &d, &size));
+        bad = ply_binary_problem(d, size, &lay, why, sizeof why);
+        wl_file_unmap(d, size);
+    }
     if (bad) return wl_fail(ctx, WL_ERROR_BAD_DATA, "cannot read mesh file \"%s\": %s", path, bad);
 
     /* Triangulate like Mitsuba's loaders; join identical vertices because Mitsuba's OBJ loader

@@ -719,6 +719,43 @@ static int read_record(FILE *f, uint64_t N, uint32_t chunk_rows, uint8_t **paylo
     return 1;
 }
 
+/* A record read back on resume gets the checks journal_append gave its chunk when it was written
+ * (the journal is a file like any other: it may have been cut, edited or come from elsewhere). */
+static wl_result check_record(const wl_wlt_journal *j, const uint8_t *payload, uint32_t rows,
+                              wl_wlt_error *err)
+{
+    wl_wlt_row_info *info = malloc(rows * sizeof *info);
+    float *scale = malloc(rows * sizeof *scale);
+    uint32_t *nnz = malloc(rows * sizeof *nnz);
+    if (!info || !scale || !nnz) {
+        free(info);
+        free(scale);
+        free(nnz);
+        return wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+    }
+    uint64_t total = 0;
+    for (uint32_t r = 0; r < rows; r++) {
+        const uint8_t *q = payload + JROW_BYTES * (size_t)r;
+        info[r].pixel = wl_get32(q, 0);
+        for (int k = 0; k < 3; k++) info[r].albedo[k] = wl_getf(q, 4 + 4 * (size_t)k);
+        info[r].coverage = wl_getf(q, 16);
+        scale[r] = wl_getf(q, 20);
+        nnz[r] = wl_get32(q, 24);
+        total += nnz[r];
+    }
+    /* read_record checked the sizes; the arrays are aligned within the malloc'd payload. */
+    const uint8_t *idx = payload + JROW_BYTES * (size_t)rows;
+    wl_wlt_chunk c = {rows, info, scale, nnz, (const uint32_t *)(const void *)idx,
+                      (const uint16_t *)(const void *)(idx + 4 * total),
+                      (const double *)(const void *)(payload + align_up(JROW_BYTES * (size_t)rows +
+                                                                         6 * total, 8))};
+    wl_result r = check_chunk(j, &c, err);
+    free(info);
+    free(scale);
+    free(nnz);
+    return r;
+}
+
 wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int resume,
                               wl_wlt_journal **out, size_t *rows_done, wl_wlt_error *err)
 {
@@ -766,6 +803,11 @@ wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int 
         int rc;
         while ((rc = read_record(j->f, j->N, meta.chunk_rows, &payload, &cap, &rows, &bytes)) == 1) {
             if (j->closed_short) {
+                snprintf(err->message, sizeof err->message, "a record follows the short last one");
+                rc = -2;
+                break;
+            }
+            if (check_record(j, payload, rows, err) != WL_OK) {
                 rc = -2;
                 break;
             }
@@ -774,7 +816,10 @@ wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int 
                 if (pix >= j->pixels || note_pixel(j, pix, NULL) != WL_OK) rc = -2;
                 j->nnz += wl_get32(payload, JROW_BYTES * (size_t)i + 24);
             }
-            if (rc == -2) break;
+            if (rc == -2) {
+                snprintf(err->message, sizeof err->message, "a pixel's rows are not consecutive");
+                break;
+            }
             if (rows < meta.chunk_rows) j->closed_short = 1;
             j->rows += rows;
             j->records++;
@@ -782,9 +827,13 @@ wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int 
         }
         free(payload);
         if (rc == -2) {
+            char why[sizeof err->message];
+            snprintf(why, sizeof why, "%s", err->message);
+            size_t at_record = j->records;
             journal_free(j);
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "journal %s.partial is inconsistent; remove it",
-                        path);
+            return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                               "journal %s.partial is inconsistent at record %zu (%s); remove it",
+                               path, at_record, why);
         }
         /* A torn record (killed mid-write) is dropped: its chunk is computed again. */
         if (fflush(j->f) || ftruncate(fileno(j->f), good) || fseek(j->f, good, SEEK_SET)) {
@@ -1159,7 +1208,14 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
     l.crc[WL_WLT_SEC_ROWS] = rs.crc;
     l.crc[WL_WLT_SEC_BLOCKS] = bs.crc;
     float *impf = (float *)tb.cols; /* N floats fit in the column scratch */
-    for (uint64_t i = 0; i < N; i++) impf[i] = (float)imp[i];
+    for (uint64_t i = 0; i < N; i++) {
+        impf[i] = (float)imp[i];
+        if (!(impf[i] <= 3.4028234663852886e38f)) { /* finite doubles can sum past float */
+            r = wl_wlt_fail(err, WL_ERROR_BAD_DATA, "journal %s: importance %llu overflows a float",
+                            j->jpath, (unsigned long long)i);
+            goto done;
+        }
+    }
     l.crc[WL_WLT_SEC_PIXELS] = wl_crc32(0, pix, (size_t)l.bytes[WL_WLT_SEC_PIXELS]);
     l.crc[WL_WLT_SEC_IMPORTANCE] = wl_crc32(0, impf, (size_t)l.bytes[WL_WLT_SEC_IMPORTANCE]);
     l.crc[WL_WLT_SEC_TILES] = wl_crc32(0, tiles, (size_t)l.bytes[WL_WLT_SEC_TILES]);

@@ -656,6 +656,25 @@ static void test_hostile(wl_context ctx)
              HEAD "<shape type=\"ply\"><string name=\"filename\" value=\"grammar.ply\"/></shape>\n"
                   "</scene>\n",
              0, WL_ERROR_BAD_DATA, "grammar.ply", "unknown line \"elemeXt");
+    /* A list count that runs past the end of a binary file: walked and refused before Assimp. */
+    {
+        char ply[512];
+        int n = snprintf(ply, sizeof ply, "ply\nformat binary_little_endian 1.0\nelement vertex 3\n"
+                         "property float x\nproperty float y\nproperty float z\nelement face 1\n"
+                         "property list uchar int vertex_indices\nend_header\n");
+        memset(ply + n, 0, 36);
+        ply[n + 36] = (char)255; /* 255 indices of 4 bytes, in a file that ends 12 bytes later */
+        memset(ply + n + 37, 0, 12);
+        char p[1200];
+        path_in(p, sizeof p, tmp_dir, "past.ply");
+        FILE *f = fopen(p, "wb");
+        CHECK(f && fwrite(ply, 1, (size_t)n + 49, f) == (size_t)n + 49);
+        if (f) fclose(f);
+    }
+    load_tmp(ctx, "past.xml",
+             HEAD "<shape type=\"ply\"><string name=\"filename\" value=\"past.ply\"/></shape>\n"
+                  "</scene>\n",
+             0, WL_ERROR_BAD_DATA, "past.ply", "a list count past the end");
     write_file("bad_index.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
                "property float y\nproperty float z\nelement face 1\n"
                "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 1000000\n");

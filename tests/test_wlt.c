@@ -2,6 +2,7 @@
  * threshold rule against a double-precision sort, round trips, resume giving the same bytes, and
  * a loader that rejects every corrupted, truncated or foreign file with a message saying why. */
 #define _POSIX_C_SOURCE 200809L
+#include <math.h>
 #include <stdint.h>
 #include <string.h>
 #include <unistd.h>
@@ -431,6 +432,79 @@ static void test_resume(void)
     job_free(&j);
 }
 
+/* A journal is a file like any other: a record whose checksums are right but whose values are
+ * not is refused on resume, and finite importances that sum past a float fail the finish, which
+ * then leaves no file (fuzz_journal found the first). Records: 24-byte header (payload CRC at 16,
+ * header CRC at 20), then 28 bytes per row, indices, values, importance (N doubles, 8-aligned). */
+static void resign(uint8_t *rec, size_t payload_bytes)
+{
+    uint32_t c = wl_crc32(0, rec + 24, payload_bytes);
+    memcpy(rec + 16, &c, 4);
+    c = wl_crc32(0, rec, 20);
+    memcpy(rec + 20, &c, 4);
+}
+
+static void test_resume_tampered(void)
+{
+    job j;
+    job_make(&j, 1, 2, 2, 4, 4, 5); /* N = 6; every pixel one row here or none */
+    char path[600], partial[700], tmp[700];
+    path_in(path, sizeof path, "tampered.wlt");
+    snprintf(partial, sizeof partial, "%s.partial", path);
+    remove(path);
+    wl_wlt_journal *jr = NULL;
+    wl_wlt_error e = {0, ""};
+    size_t done = 0;
+    CHECK(wl_wlt_journal_open(path, &j.meta, 0, &jr, &done, &e) == WL_OK);
+    job_append(jr, &j, 0, job_chunks(&j));
+    wl_wlt_journal_abort(jr);
+    size_t size = 0;
+    uint8_t *good = wl_test_read_file(partial, &size), *b = malloc(size);
+    size_t nnz = 0;
+    for (size_t r = 0; r < j.rows && r < 4; r++) nnz += j.nnz[r];
+    const size_t rows = j.rows < 4 ? j.rows : 4, rec = 1024;
+    size_t imp_at = rec + 24 + ((28 * rows + 6 * nnz + 7) / 8 * 8);
+    size_t payload = imp_at - rec - 24 + 8 * 6;
+    static const struct { int what; const char *words; } cases[] = {
+        {0, "importance 2 is negative or not finite"},
+        {1, "albedo, coverage or scale out of range"},
+        {2, "pixel 9 out of range"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        memcpy(b, good, size);
+        double nan = NAN;
+        float neg = -1.0f;
+        uint32_t pix = 9;
+        if (cases[i].what == 0) memcpy(b + imp_at + 16, &nan, 8);
+        if (cases[i].what == 1) memcpy(b + rec + 24 + 4, &neg, 4);
+        if (cases[i].what == 2) memcpy(b + rec + 24, &pix, 4);
+        resign(b + rec, payload);
+        write_all(partial, b, size);
+        CHECK(wl_wlt_journal_open(path, &j.meta, 1, &jr, &done, &e) == WL_ERROR_BAD_DATA);
+        if (!strstr(e.message, "inconsistent at record 0") || !strstr(e.message, cases[i].words)) {
+            fprintf(stderr, "tampered case %zu: \"%s\" lacks \"%s\"\n", i, e.message, cases[i].words);
+            wl_test_failures++;
+        }
+    }
+    /* Each importance finite, their float sum not: the finish fails and leaves nothing. */
+    memcpy(b, good, size);
+    double big = 1e300;
+    memcpy(b + imp_at, &big, 8);
+    resign(b + rec, payload);
+    write_all(partial, b, size);
+    CHECK(wl_wlt_journal_open(path, &j.meta, 1, &jr, &done, &e) == WL_OK);
+    if (jr) {
+        CHECK(wl_wlt_journal_finish(jr, &e) == WL_ERROR_BAD_DATA);
+        CHECK(strstr(e.message, "importance 0 overflows a float") != NULL);
+    }
+    snprintf(tmp, sizeof tmp, "%s.tmp-%ld", path, (long)getpid());
+    CHECK(!file_exists(path) && !file_exists(tmp));
+    remove(partial);
+    free(b);
+    free(good);
+    job_free(&j);
+}
+
 /* ---- the loader refuses bad files ------------------------------------------------------------- */
 
 static void fix_header_crc(uint8_t *b)
@@ -679,6 +753,7 @@ int main(void)
     test_threshold_rule();
     test_round_trip();
     test_resume();
+    test_resume_tampered();
     wl_context ctx = wl_test_context();
     test_rejects(ctx);
     wl_context_release(ctx);

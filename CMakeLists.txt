@@ -8,7 +8,7 @@ foreach(_part MAJOR MINOR PATCH)
   string(REGEX REPLACE ".*WL_VERSION_${_part} ([0-9]+).*" "\\1" WL_${_part} "${_wl_ver}")
 endforeach()
 project(wavelight VERSION ${WL_MAJOR}.${WL_MINOR}.${WL_PATCH} LANGUAGES C CXX)
-# The file formats (.wlt, .sh, journals) are little-endian and read through memcpy (lib/bytes.h).
+# The file formats (.wlt, .sh, journals) are little-endian and read through memcpy (lib/io/bytes.h).
 if(CMAKE_C_BYTE_ORDER STREQUAL "BIG_ENDIAN")
   message(FATAL_ERROR "wavelight supports little-endian hosts only (its file formats are read in place)")
 endif()

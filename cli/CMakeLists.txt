@@ -1,7 +1,12 @@
 # relight: the command-line driver, one file per subcommand.
-add_executable(relight relight.c cli_util.c cmd_devices.c cmd_env.c cmd_approx.c cmd_demo.c
-  cmd_bench_lighting.c cmd_bench_sh.c cmd_precompute.c cmd_reference.c cmd_info.c
-  cmd_render.c cmd_bench.c bench_sweep.c cmd_report.c)
+# main.c dispatches to commands/cmd_*.c; cli_util.c is the shared argument, device and progress
+# code; bench_sweep.c is the speed-against-error sweep that bench and report share.
+add_executable(relight main.c cli_util.c bench_sweep.c
+  commands/cmd_devices.c commands/cmd_env.c commands/cmd_approx.c commands/cmd_demo.c
+  commands/cmd_bench_lighting.c commands/cmd_bench_sh.c commands/cmd_precompute.c
+  commands/cmd_reference.c commands/cmd_info.c commands/cmd_render.c commands/cmd_bench.c
+  commands/cmd_report.c)
+target_include_directories(relight PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # OpenBLAS times the dense pixel-basis product that relight bench compares against.
 pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
 target_link_libraries(relight PRIVATE wavelight::wavelight PkgConfig::OPENBLAS m)

@@ -1,12 +1,13 @@
-# OpenCL C sources. Each file is one program; common.cl is prepended to every program.
+# OpenCL C sources, in folders by subsystem as lib/ is. Each file is one program, named by its
+# file name without the folder; common.cl is prepended to every program.
 # They are embedded into the library at build time (cmake/EmbedKernels.cmake).
 set(WL_KERNEL_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/common.cl
-  ${CMAKE_CURRENT_SOURCE_DIR}/haar.cl
-  ${CMAKE_CURRENT_SOURCE_DIR}/select.cl
-  ${CMAKE_CURRENT_SOURCE_DIR}/diag.cl
-  ${CMAKE_CURRENT_SOURCE_DIR}/relight.cl
-  ${CMAKE_CURRENT_SOURCE_DIR}/sh.cl
+  ${CMAKE_CURRENT_SOURCE_DIR}/wavelet/haar.cl
+  ${CMAKE_CURRENT_SOURCE_DIR}/wavelet/select.cl
+  ${CMAKE_CURRENT_SOURCE_DIR}/core/diag.cl
+  ${CMAKE_CURRENT_SOURCE_DIR}/double_product/sparse_product.cl
+  ${CMAKE_CURRENT_SOURCE_DIR}/sphere/sh.cl
 )
 set(WL_KERNELS_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/kernels_embedded.c)
 string(REPLACE ";" "|" _wl_sources_arg "${WL_KERNEL_SOURCES}")

@@ -1,25 +1,26 @@
 # libwavelight: the C library. Host code is C11; image I/O is one C++ file because OpenImageIO
 # is a C++ API. Kernels from kernels/ are compiled in as byte arrays.
+# Folders are subsystems (docs/ARCHITECTURE.md); includes are relative to lib/ ("io/io.h").
 add_library(wavelight SHARED
-  context.c
-  camera.c
-  miss.c
-  buffer.c
-  mapped_file.c
-  diag.c
-  cubemap.c
-  envmap.c
-  image_io.cpp
-  haar.c
-  select.c
-  sky.c
-  importance.c
-  wlt.c
-  encode.c
-  relight.c
-  sh.c
-  sh_transport.c
-  linear.c
+  core/context.c
+  core/buffer.c
+  core/diag.c
+  io/mapped_file.c
+  formats/wlt.c
+  formats/miss.c
+  formats/image_io.cpp
+  wavelet/haar.c
+  wavelet/select.c
+  wavelet/linear.c
+  wavelet/encode.c
+  sphere/cubemap.c
+  sphere/envmap.c
+  sphere/sh.c
+  sphere/sky.c
+  scene/camera.c
+  double_product/transport.c
+  double_product/sh_transport.c
+  double_product/importance.c
   ${WL_KERNELS_EMBEDDED}
 )
 add_dependencies(wavelight wl_kernels_embedded)
@@ -37,7 +38,7 @@ wl_target_warnings(wavelight)
 
 # Scenes (Mitsuba XML through expat, meshes through Assimp, BSDFs) in their own object library, so
 # that tests linking $<TARGET_OBJECTS:wavelight> do not inherit the expat and Assimp dependencies.
-add_library(wavelight_scene OBJECT scene.c mesh.c bsdf.c)
+add_library(wavelight_scene OBJECT scene/scene.c scene/mesh.c scene/bsdf.c)
 target_include_directories(wavelight_scene PRIVATE ${PROJECT_SOURCE_DIR}/include
   ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(wavelight_scene PRIVATE CL_TARGET_OPENCL_VERSION=120)
@@ -49,8 +50,8 @@ target_link_libraries(wavelight PRIVATE wavelight_scene PkgConfig::EXPAT PkgConf
 # Transport precompute and reference (Embree 3 ray tracing) in their own object library, so that
 # only they see Embree's headers.
 find_package(embree 3 CONFIG REQUIRED)
-add_library(wavelight_precompute OBJECT rays.c sampling.c precompute.c reference.c ply_write.c
-  vertex_view.c)
+add_library(wavelight_precompute OBJECT trace/rays.c trace/sampling.c trace/reference.c
+  precompute/precompute.c formats/ply_write.c double_product/vertex_view.c)
 target_include_directories(wavelight_precompute PRIVATE ${PROJECT_SOURCE_DIR}/include
   ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(wavelight_precompute PRIVATE CL_TARGET_OPENCL_VERSION=120)

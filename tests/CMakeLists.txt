@@ -12,7 +12,7 @@ function(wl_add_test name)
   cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LABELS;ARGS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE wavelight::wavelight m)
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
   wl_target_warnings(${name})
   add_test(NAME ${name} COMMAND ${name} ${T_ARGS})
   set(labels unit ${T_LABELS})
@@ -26,7 +26,7 @@ endfunction()
 # shared library, so that it reaches internal entry points (lib/*.h) the library does not export.
 function(wl_link_internals target)
   target_sources(${target} PRIVATE $<TARGET_OBJECTS:wavelight>)
-  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support
     ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}/include)
   target_compile_definitions(${target} PRIVATE CL_TARGET_OPENCL_VERSION=120)
   target_link_libraries(${target} PRIVATE OpenCL::OpenCL PkgConfig::OIIO Threads::Threads m)

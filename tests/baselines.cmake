@@ -1,10 +1,10 @@
-# Linear lighting baselines (lib/sh.c, lib/linear.c, kernels/sh.cl): the unit test against double
+# Linear lighting baselines (lib/sphere/sh.c, lib/wavelet/linear.c, kernels/sphere/sh.cl): the unit test against double
 # references, `relight approx --basis` on the procedural-sky fixture of cubemap.cmake, and the
 # error ladder of every basis on that fixture and on the real HDRIs.
-wl_add_test(test_sh SOURCES test_sh.c LABELS sh baselines TIMEOUT 600)
-# The SH and linear-wavelet baselines on a transport (lib/sh_transport.c, WL_SELECT_LINEAR): the
+wl_add_test(test_sh SOURCES sphere/test_sh.c LABELS sh baselines TIMEOUT 600)
+# The SH and linear-wavelet baselines on a transport (lib/double_product/sh_transport.c, WL_SELECT_LINEAR): the
 # projection, the ".sh" journal and loader, wl_relight_sh and linear selection, on synthetic rows.
-wl_add_internal_test(test_sh_transport SOURCES test_sh_transport.c LABELS sh baselines TIMEOUT 600)
+wl_add_internal_test(test_sh_transport SOURCES double_product/test_sh_transport.c LABELS sh baselines TIMEOUT 600)
 
 set(_env ${WL_ENV_FIXTURE_DIR}/env-neg.exr)
 set(_sh_tests "")

@@ -1,15 +1,15 @@
-# Cubemaps, lat-long import/export and the procedural sky (lib/cubemap.c, envmap.c, image_io.cpp,
+# Cubemaps, lat-long import/export and the procedural sky (lib/sphere/cubemap.c, envmap.c, image_io.cpp,
 # sky.c) and the relight env command.
-wl_add_test(test_cubemap SOURCES test_cubemap.c LABELS cubemap)
-wl_add_test(test_envmap SOURCES test_envmap.c LABELS cubemap TIMEOUT 300)
-wl_add_test(test_image_io SOURCES test_image_io.cpp LABELS cubemap)
+wl_add_test(test_cubemap SOURCES sphere/test_cubemap.c LABELS cubemap)
+wl_add_test(test_envmap SOURCES sphere/test_envmap.c LABELS cubemap TIMEOUT 300)
+wl_add_test(test_image_io SOURCES formats/test_image_io.cpp LABELS cubemap)
 # The test writes its own inputs with OpenImageIO (1, 2, 4 and 5 channels).
 target_link_libraries(test_image_io PRIVATE PkgConfig::OIIO)
 
 # relight env: inputs made by a setup test, shared through a fixture.
 set(WL_ENV_FIXTURE_DIR ${CMAKE_CURRENT_BINARY_DIR}/env-fixture)
 file(MAKE_DIRECTORY ${WL_ENV_FIXTURE_DIR})
-wl_add_test(make_env_fixture SOURCES make_env_fixture.c LABELS cubemap ARGS ${WL_ENV_FIXTURE_DIR})
+wl_add_test(make_env_fixture SOURCES sphere/make_env_fixture.c LABELS cubemap ARGS ${WL_ENV_FIXTURE_DIR})
 set_tests_properties(make_env_fixture PROPERTIES FIXTURES_SETUP env_inputs)
 
 wl_add_cli_test(cli_env LABELS cubemap

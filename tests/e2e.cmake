@@ -4,7 +4,7 @@
 # Python). The scripts are tests/e2e_*.cmake; each one's header states its bounds. Setting
 # INJECT=scale|rotate on a script's command line (cmake -DINJECT=... -P) injects a deliberate
 # error, to check that a comparison can fail.
-add_executable(exr_compare exr_compare.cpp)
+add_executable(exr_compare support/exr_compare.cpp)
 target_link_libraries(exr_compare PRIVATE PkgConfig::OIIO)
 wl_target_warnings(exr_compare)
 

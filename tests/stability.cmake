@@ -24,21 +24,21 @@ function(wl_stability_test name)
 endfunction()
 
 # Lighting: lat-long filter, Haar, selection, reconstruction, importance (cube sizes 1 to 512).
-add_executable(test_stability_lighting test_stability_lighting.c)
+add_executable(test_stability_lighting stability/test_stability_lighting.c)
 wl_link_internals(test_stability_lighting)
 wl_stability_test(stability_lighting TARGET test_stability_lighting TIMEOUT 900)
 wl_stability_test(stability_lighting_real TARGET test_stability_lighting
   ARGS ${PROJECT_SOURCE_DIR}/data/hdri LABELS real TIMEOUT 900)
 
 # Spherical harmonics: projection and reconstruction against the same float table in double.
-add_executable(test_stability_sh test_stability_sh.c)
+add_executable(test_stability_sh stability/test_stability_sh.c)
 wl_link_internals(test_stability_sh)
 wl_stability_test(stability_sh TARGET test_stability_sh TIMEOUT 900)
 wl_stability_test(stability_sh_real TARGET test_stability_sh
   ARGS ${PROJECT_SOURCE_DIR}/data/hdri LABELS real TIMEOUT 900)
 
 # Transport: the encoder (threshold, half quantization) and the sparse product, cube sizes 1-16.
-add_executable(test_stability_relight test_stability_relight.c)
+add_executable(test_stability_relight stability/test_stability_relight.c)
 wl_link_internals(test_stability_relight)
 wl_stability_test(stability_relight TARGET test_stability_relight TIMEOUT 900)
 wl_stability_test(stability_relight_real TARGET test_stability_relight

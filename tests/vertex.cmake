@@ -1,9 +1,9 @@
 # Vertex mode end to end (labels precompute, e2e): test_vertex renders relit meshes through the
-# library (tests/test_vertex.c); the CLI tests precompute tests/e2e/vertex_sphere.xml in vertex
+# library (tests/double_product/test_vertex.c); the CLI tests precompute tests/e2e/vertex_sphere.xml in vertex
 # mode and tests/e2e/sphere_cube_const.xml in image mode once (fixture vertex_wlt), render the
 # first to a PLY and to images, the second without --env, and show the errors.
-wl_add_test(test_vertex SOURCES test_vertex.c ${PROJECT_SOURCE_DIR}/lib/wlt.c
-  ${PROJECT_SOURCE_DIR}/lib/camera.c
+wl_add_test(test_vertex SOURCES double_product/test_vertex.c ${PROJECT_SOURCE_DIR}/lib/formats/wlt.c
+  ${PROJECT_SOURCE_DIR}/lib/scene/camera.c
   LABELS precompute e2e TIMEOUT 600)
 target_include_directories(test_vertex PRIVATE ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(test_vertex PRIVATE Threads::Threads)

@@ -1,5 +1,5 @@
 /* libFuzzer entry point for the .wlt journal on resume (wl_wlt_journal_open with resume, then
- * wl_wlt_journal_finish, lib/wlt.c, no device): the input is the journal's records after the
+ * wl_wlt_journal_finish, lib/formats/wlt.c, no device): the input is the journal's records after the
  * header of a small fixed job (4 x 2 pixels, cube 2, chunks of 4 rows). Any input is either
  * refused with a code and a message, or resumed; a resumed journal either fails to finish with a
  * message, or finishes into a file that the .wlt parser accepts, and no temporary file is left
@@ -8,8 +8,8 @@
 
 #include <dirent.h>
 
-#include "bytes.h"
-#include "wlt.h"
+#include "io/bytes.h"
+#include "formats/wlt.h"
 
 static wl_wlt_meta job(void)
 {

@@ -1,12 +1,12 @@
-/* libFuzzer entry point for the .miss reader (wl_miss_parse in lib/miss.c, no device): any input
+/* libFuzzer entry point for the .miss reader (wl_miss_parse in lib/formats/miss.c, no device): any input
  * either fails with a code and a message, or yields a camera whose rays are finite and start
  * where Embree accepts them, and masks inside the input. Replayed over tests/fuzz/corpus/miss. */
 #include "fuzz_common.h"
 
 #include <math.h>
 
-#include "bytes.h"
-#include "precompute_internal.h"
+#include "io/bytes.h"
+#include "precompute/precompute_internal.h"
 
 static void parse_and_walk(const uint8_t *d, size_t size)
 {

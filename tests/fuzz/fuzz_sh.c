@@ -1,12 +1,12 @@
-/* libFuzzer entry point for the .sh reader (wl_sht_parse in lib/sh_transport.c, no device): any
+/* libFuzzer entry point for the .sh reader (wl_sht_parse in lib/double_product/sh_transport.c, no device): any
  * input either fails with a code and a message, or yields a file whose every value the SH product
  * reads is inside the input and finite. Replayed over tests/fuzz/corpus/sh in ctest. */
 #include "fuzz_common.h"
 
 #include <math.h>
 
-#include "bytes.h"
-#include "sh_transport.h"
+#include "io/bytes.h"
+#include "double_product/sh_transport.h"
 
 static void parse_and_walk(const uint8_t *d, size_t size)
 {

@@ -1,8 +1,8 @@
-/* libFuzzer entry point for the .wlt parser (lib/wlt.c): any input either fails with a message
+/* libFuzzer entry point for the .wlt parser (lib/formats/wlt.c): any input either fails with a message
  * or yields a view whose every access the relight kernel makes stays inside the input. The same
  * function is replayed over tests/fuzz/corpus/wlt by tests/fuzz/replay.c in ctest. */
 #include "fuzz_common.h"
-#include "wlt.h"
+#include "formats/wlt.h"
 
 
 

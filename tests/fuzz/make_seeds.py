@@ -83,7 +83,7 @@ def meshes(hostile):
 
 
 def journal_record(rows, N=24):
-    """One record of the .wlt journal (lib/wlt.c journal_append) for fuzz_journal's job."""
+    """One record of the .wlt journal (lib/formats/wlt.c journal_append) for fuzz_journal's job."""
     head, idx, val = b"", b"", b""
     for pixel, entries in rows:
         head += struct.pack("<I5fI", pixel, 0.5, 0.5, 0.5, 1.0, 2.0, len(entries))

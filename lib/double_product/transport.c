@@ -1,0 +1,507 @@
+/* The transport object: maps and validates a .wlt file (lib/formats/wlt.c), uploads its tiles to the
+ * device once, and per frame launches kernels/double_product/sparse_product.cl on a wl_lighting selection: the tiled
+ * sparse product, then the row-to-pixel resolve with the background. */
+#define _POSIX_C_SOURCE 200809L
+#define _DEFAULT_SOURCE /* MADV_HUGEPAGE */
+#include <errno.h>
+#include <fcntl.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <stddef.h>
+
+#include "io/bytes.h"
+#include "core/wl_internal.h"
+#include "formats/wlt.h"
+
+struct wl_transport_t {
+    wl_context ctx; /* retained */
+    wl_wlt_meta meta;
+    size_t pixels, rows, tiles, pixels_with_rows;
+    uint64_t nnz, bytes, sec_bytes[WL_WLT_SECTIONS];
+    uint32_t index_bytes, quantization;
+    float *importance;
+    uint32_t *touched_host;    /* tiles x {entries, payload bytes} of the last timed frame */
+    uint64_t list_bytes;       /* the tiles' column lists and descriptors (an upper bound per
+                                  frame: the merge reads only parts of them) */
+    uint64_t last_payload, last_rows_bytes;
+    cl_mem tiles_dir, blocks, row_factor, pixel_rows, row_out, touched, background, out;
+    cl_mem rank;               /* tiles x rank_words {bits, count below}, or a dummy */
+    cl_mem row_end, leftover;  /* per row: its pixel if it ends a pixel that lies in its tile (the
+                                  product kernel writes that pixel), else a WL_ROW_* mark; the
+                                  pixels left to the resolve (no rows, or rows in two tiles) */
+    size_t leftover_count;
+    size_t fused_pixels, straddle_rows; /* pixels the product kernels write; rows through row_out */
+    cl_uint rank_words;        /* 0: no rank table (the kernel searches the column lists) */
+    void *blocks_host;         /* CPU devices: the host memory behind `blocks` (see upload) */
+    size_t blocks_host_bytes;
+};
+
+static const char *const section_names[WL_WLT_SECTIONS] = {"rows", "pixels", "importance",
+                                                           "tiles", "blocks"};
+
+void wl_transport_release(wl_transport t)
+{
+    if (!t) return;
+    cl_mem m[] = {t->tiles_dir, t->blocks, t->row_factor, t->pixel_rows,
+                  t->row_out, t->touched, t->background, t->out, t->rank,
+                  t->row_end, t->leftover};
+    for (size_t i = 0; i < sizeof m / sizeof m[0]; i++) wl_mem_free(m[i]);
+    if (t->blocks_host) munmap(t->blocks_host, t->blocks_host_bytes);
+    free(t->importance);
+    free(t->touched_host);
+    wl_context_release(t->ctx);
+    free(t);
+}
+
+/* OpenCL refuses empty buffers; a transport without rows still gets valid (unused) ones. */
+static wl_result alloc_upload(wl_context ctx, size_t bytes, const void *src, cl_mem *out)
+{
+    WL_CHECK(wl_mem_alloc(ctx, bytes ? bytes : 64, out));
+    if (bytes && src) WL_CHECK(wl_mem_write(ctx, *out, 0, bytes, src));
+    return WL_OK;
+}
+
+/* The tiles on a CPU device: host memory of our own, 2 MiB aligned with transparent huge pages
+ * asked for, wrapped by CL_MEM_USE_HOST_PTR (no second copy). A frame reads a few hundred
+ * 512-byte slabs scattered through each tile's block of megabytes; with 4 KiB pages nearly every
+ * slab costs a TLB miss and a page walk (nested in a VM), which bounded the product more than the
+ * bytes did (docs/TRANSPORT.md, "Measured"). Other devices copy into device memory. */
+static wl_result alloc_blocks(wl_transport t, const void *src, size_t bytes, const char *path)
+{
+    wl_context ctx = t->ctx;
+    if (!ctx->desc.is_cpu || bytes == 0) return alloc_upload(ctx, bytes, src, &t->blocks);
+    const size_t huge = (size_t)2 << 20, size = (bytes + huge - 1) / huge * huge;
+    uint8_t *raw = mmap(NULL, size + huge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (raw == MAP_FAILED)
+        return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: cannot allocate %.1f MiB for its tiles: %s",
+                       path, (double)bytes / 1048576.0, strerror(errno));
+    /* Keep only a 2 MiB aligned window of the mapping. */
+    uint8_t *p = (uint8_t *)(((uintptr_t)raw + huge - 1) & ~(uintptr_t)(huge - 1));
+    if (p > raw) munmap(raw, (size_t)(p - raw));
+    if (p + size < raw + size + huge) munmap(p + size, (size_t)(raw + size + huge - (p + size)));
+#ifdef MADV_HUGEPAGE
+    madvise(p, size, MADV_HUGEPAGE); /* advice only: without THP it is still correct */
+#endif
+    memcpy(p, src, bytes);
+    t->blocks_host = p;
+    t->blocks_host_bytes = size;
+    cl_int err;
+    t->blocks = clCreateBuffer(ctx->cl, CL_MEM_READ_ONLY | CL_MEM_USE_HOST_PTR, bytes, p, &err);
+    if (err != CL_SUCCESS) return wl_cl_fail(ctx, err, "clCreateBuffer (tiles in host memory)");
+    return WL_OK;
+}
+
+/* Per tile and per 32 columns {bit mask of the columns the tile stores, how many it stores below
+ * them}: the product kernel then finds a selected column in one load instead of searching the
+ * tile's column list (kernels/double_product/sparse_product.cl, wl_rank). 6n²/4 bytes per tile (6 KiB at n = 64); built
+ * when that stays under 1/16 of the tiles' bytes; WAVELIGHT_RELIGHT_RANK = 0 or 1 turns it off
+ * or on whatever the size (the image is the same bits either way; test_relight compares). */
+static wl_result build_rank(wl_transport t, const wl_wlt_view *v, const char *path)
+{
+    wl_context ctx = t->ctx;
+    const size_t N = (size_t)6 * t->meta.n * t->meta.n, words = (N + 31) / 32;
+    const size_t bytes = t->tiles * words * 2 * sizeof(uint32_t);
+    const char *env = getenv("WAVELIGHT_RELIGHT_RANK");
+    int want = env ? strcmp(env, "0") != 0 : bytes <= v->sec_bytes[WL_WLT_SEC_BLOCKS] / 16;
+    if (!want || !t->tiles || words > UINT32_MAX / 2 || t->tiles > SIZE_MAX / words / 8) {
+        t->rank_words = 0;
+        return alloc_upload(ctx, 0, NULL, &t->rank);
+    }
+    uint32_t *r = calloc(t->tiles * words * 2, sizeof *r);
+    if (!r) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
+    for (uint32_t i = 0; i < t->tiles; i++) {
+        wl_wlt_tile tl;
+        wl_wlt_tile_get(v, i, &tl);
+        uint32_t *w = r + 2 * words * i;
+        for (uint32_t c = 0; c < tl.columns; c++) {
+            uint32_t j, b, e;
+            wl_wlt_tile_column(&tl, c, &j, &b, &e);
+            w[2 * (j / 32)] |= 1u << (j % 32); /* the parser checked j < N, ascending */
+        }
+        uint32_t below = 0;
+        for (size_t k = 0; k < words; k++) {
+            w[2 * k + 1] = below;
+            below += (uint32_t)__builtin_popcount(w[2 * k]);
+        }
+    }
+    wl_result res = alloc_upload(ctx, bytes, r, &t->rank);
+    free(r);
+    t->rank_words = (cl_uint)words;
+    return res;
+}
+
+/* Which pixels the product kernels finish themselves (kernels/double_product/sparse_product.cl, wl_tile_finish): a pixel
+ * whose rows all lie in one tile is summed there, from the tile's accumulators, by its last row;
+ * its rows never go through row_out and the resolve does not read them again. The rest (pixels
+ * without rows, showing the background, and the few whose rows straddle two tiles) are left to
+ * wl_relight_resolve_list. The bits are the same either way; WAVELIGHT_RELIGHT_FUSE=0 leaves every
+ * pixel to the resolve (test_relight compares). */
+#define WL_ROW_STRADDLES 0xffffffffu
+#define WL_ROW_INNER 0xfffffffeu
+
+static wl_result build_finish(wl_transport t, const wl_wlt_view *v, const char *path)
+{
+    wl_context ctx = t->ctx;
+    const char *env = getenv("WAVELIGHT_RELIGHT_FUSE");
+    const int fuse = !env || strcmp(env, "0") != 0;
+    const size_t rows = t->rows, tr = t->meta.tile_rows ? t->meta.tile_rows : 1;
+    uint32_t *end = malloc((rows ? rows : 1) * sizeof *end);
+    uint32_t *left = malloc((t->pixels ? t->pixels : 1) * sizeof *left);
+    if (!end || !left) {
+        free(end);
+        free(left);
+        return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
+    }
+    size_t nleft = 0;
+    for (size_t r = 0; r < rows; r++) end[r] = WL_ROW_STRADDLES;
+    for (size_t p = 0; p < t->pixels; p++) {
+        const uint32_t first = wl_get32(v->pixels_data, 8 * p), count = wl_get32(v->pixels_data, 8 * p + 4);
+        const int one_tile = count && (first / tr) == ((size_t)first + count - 1) / tr;
+        if (!fuse || !one_tile) {
+            left[nleft++] = (uint32_t)p;
+            continue;
+        }
+        for (uint32_t i = first; i + 1 < first + count; i++) end[i] = WL_ROW_INNER;
+        end[first + count - 1] = (uint32_t)p;
+        t->fused_pixels++;
+    }
+    t->leftover_count = nleft;
+    for (size_t r = 0; r < rows; r++) t->straddle_rows += end[r] == WL_ROW_STRADDLES;
+    wl_result res = alloc_upload(ctx, rows * sizeof *end, end, &t->row_end);
+    if (res == WL_OK) res = alloc_upload(ctx, nleft * sizeof *left, left, &t->leftover);
+    free(end);
+    free(left);
+    return res;
+}
+
+static wl_result upload(wl_transport t, const wl_wlt_view *v, const char *path)
+{
+    wl_context ctx = t->ctx;
+    cl_ulong max_alloc = 0;
+    clGetDeviceInfo(ctx->device, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof max_alloc, &max_alloc, NULL);
+    uint64_t big = v->sec_bytes[WL_WLT_SEC_BLOCKS];
+    if (max_alloc && big > max_alloc)
+        return wl_fail(ctx, WL_ERROR_UNSUPPORTED,
+                       "%s: its tiles take %.1f MiB but the device allocates at most %.1f MiB per buffer",
+                       path, (double)big / 1048576.0, (double)max_alloc / 1048576.0);
+    size_t rows = t->rows;
+    float *factor = malloc((rows ? rows : 1) * 4 * sizeof *factor);
+    if (!factor) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
+    for (size_t r = 0; r < rows; r++) {
+        const uint8_t *p = v->rows_data + 24 * r;
+        float a[3], cov, scale;
+        memcpy(a, p + 4, 12);
+        memcpy(&cov, p + 16, 4);
+        memcpy(&scale, p + 20, 4);
+        for (int c = 0; c < 3; c++) factor[4 * r + c] = scale * a[c];
+        factor[4 * r + 3] = cov;
+    }
+    wl_result res = alloc_upload(ctx, rows * 4 * sizeof(float), factor, &t->row_factor);
+    free(factor);
+    WL_CHECK(res);
+    WL_CHECK(alloc_upload(ctx, v->sec_bytes[WL_WLT_SEC_TILES], v->tiles_data, &t->tiles_dir));
+    WL_CHECK(alloc_blocks(t, v->blocks_data, (size_t)big, path));
+    WL_CHECK(build_rank(t, v, path));
+    WL_CHECK(build_finish(t, v, path));
+    WL_CHECK(alloc_upload(ctx, v->sec_bytes[WL_WLT_SEC_PIXELS], v->pixels_data, &t->pixel_rows));
+    WL_CHECK(alloc_upload(ctx, rows * 4 * sizeof(float), NULL, &t->row_out));
+    WL_CHECK(alloc_upload(ctx, t->tiles * 2 * sizeof(cl_uint), NULL, &t->touched));
+    WL_CHECK(alloc_upload(ctx, t->pixels * 3 * sizeof(float), NULL, &t->background));
+    WL_CHECK(alloc_upload(ctx, t->pixels * 3 * sizeof(float), NULL, &t->out));
+    return wl_finish(ctx);
+}
+
+wl_result wl_transport_load(wl_context ctx, const char *path, wl_transport *out)
+{
+    static const char fn[] = "wl_transport_load";
+    if (!out) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: out is NULL", fn);
+    *out = NULL;
+    if (!ctx) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "%s: ctx is NULL", fn);
+    if (!path) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: path is NULL", fn);
+    const uint8_t *data;
+    size_t size;
+    WL_CHECK(wl_file_map(ctx, path, &data, &size));
+    wl_wlt_view v;
+    wl_wlt_error e = {0, ""};
+    wl_result r = wl_wlt_parse(data, size, &v, &e);
+    wl_transport t = NULL;
+    if (r != WL_OK) {
+        r = wl_fail(ctx, e.code, "%s: %s", path, e.message);
+        goto done;
+    }
+    if (!(t = calloc(1, sizeof *t))) {
+        r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
+        goto done;
+    }
+    wl_context_retain(ctx);
+    t->ctx = ctx;
+    t->meta = v.meta;
+    t->pixels = (size_t)v.pixels;
+    t->rows = (size_t)v.rows;
+    t->tiles = v.tiles;
+    t->nnz = v.nnz;
+    t->bytes = size;
+    t->index_bytes = v.index_bytes;
+    t->quantization = v.quantization;
+    for (unsigned s = 0; s < WL_WLT_SECTIONS; s++) t->sec_bytes[s] = v.sec_bytes[s];
+    for (size_t p = 0; p < t->pixels; p++) {
+        uint32_t count;
+        memcpy(&count, v.pixels_data + 8 * p + 4, 4);
+        t->pixels_with_rows += count > 0;
+    }
+    size_t N = (size_t)6 * v.meta.n * v.meta.n;
+    t->importance = malloc(N * sizeof *t->importance);
+    t->touched_host = malloc((t->tiles ? t->tiles : 1) * 2 * sizeof *t->touched_host);
+    for (uint32_t i = 0; i < v.tiles; i++) {
+        uint32_t nc;
+        memcpy(&nc, v.tiles_data + 16 * (size_t)i + 8, 4);
+        t->list_bytes += (uint64_t)nc * v.index_bytes;
+    }
+    if (!t->importance || !t->touched_host) {
+        r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
+        goto done;
+    }
+    memcpy(t->importance, v.importance_data, N * sizeof *t->importance);
+    r = upload(t, &v, path);
+done:
+    wl_file_unmap(data, size);
+    if (r != WL_OK) {
+        wl_transport_release(t);
+        return r;
+    }
+    *out = t;
+    return WL_OK;
+}
+
+wl_result wl_transport_get_info(wl_transport t, wl_transport_info *out)
+{
+    if (!t || !out)
+        return wl_fail(t ? t->ctx : NULL, WL_ERROR_INVALID_ARGUMENT,
+                       "wl_transport_get_info: NULL argument");
+    if (out->size != sizeof *out)
+        return wl_fail(t->ctx, WL_ERROR_INVALID_ARGUMENT,
+                       "wl_transport_get_info: info.size is %zu, expected sizeof(wl_transport_info) "
+                       "= %zu", out->size, sizeof *out);
+    memset(out, 0, sizeof *out);
+    out->size = sizeof *out;
+    const wl_wlt_meta *m = &t->meta;
+    out->mode = (int32_t)m->mode;
+    out->n = m->n;
+    out->width = m->width;
+    out->height = m->height;
+    out->rows = t->rows;
+    out->pixels = t->pixels;
+    out->pixels_with_rows = t->pixels_with_rows;
+    out->tiles = t->tiles;
+    out->tile_rows = m->tile_rows;
+    out->nnz = t->nnz;
+    out->bytes = t->bytes;
+    out->threshold = m->threshold;
+    out->quantization = (int32_t)t->quantization;
+    out->index_bytes = t->index_bytes;
+    memcpy(out->camera_to_world, m->camera_to_world, sizeof out->camera_to_world);
+    out->fov_x_degrees = m->fov_x * 180.0 / WL_PI; /* the file holds radians */
+    out->near_clip = m->near_clip;
+    out->far_clip = m->far_clip;
+    out->envmap = t->meta.envmap;
+    out->envmap_scale = m->envmap_scale;
+    memcpy(out->envmap_to_world, m->envmap_to_world, sizeof out->envmap_to_world);
+    out->job_hash = m->job_hash;
+    out->film_width = m->film_width;
+    out->film_height = m->film_height;
+    out->has_constant = (int32_t)m->constant;
+    for (int c = 0; c < 3; c++) out->constant_radiance[c] = m->constant_rgb[c];
+    out->principal_offset[0] = m->principal_offset[0];
+    out->principal_offset[1] = m->principal_offset[1];
+    return WL_OK;
+}
+
+wl_context wl_transport_context(wl_transport t) { return t ? t->ctx : NULL; }
+const wl_wlt_meta *wl_transport_meta(wl_transport t) { return t ? &t->meta : NULL; }
+
+const float *wl_transport_importance(wl_transport t) { return t ? t->importance : NULL; }
+
+const char *wl_transport_section(wl_transport t, unsigned i, uint64_t *bytes)
+{
+    if (!t || i >= WL_WLT_SECTIONS) return NULL;
+    if (bytes) *bytes = t->sec_bytes[i];
+    return section_names[i];
+}
+
+/* The product kernel and its group size. A CPU runs a group in one thread, so there one
+ * work-item per tile walks float16 chunks of rows (more work-items only split the chunks); a GPU
+ * spreads a tile's rows over the group. Both give the same bits for any group size (tests force
+ * sizes through WAVELIGHT_LOCAL_SIZE and the kernel through WAVELIGHT_RELIGHT_KERNEL = chunks or
+ * rows). */
+static wl_result tile_kernel(wl_context ctx, cl_kernel *k, size_t *local)
+{
+    const char *force = getenv("WAVELIGHT_RELIGHT_KERNEL");
+    int chunks = force ? strcmp(force, "rows") != 0 : ctx->desc.is_cpu;
+    WL_CHECK(wl_get_kernel(ctx, "sparse_product", chunks ? "wl_relight_tiles_chunks" : "wl_relight_tiles_rows",
+                           k));
+    *local = chunks && !getenv("WAVELIGHT_LOCAL_SIZE") ? 1 : wl_kernel_group_size(ctx, *k);
+    return WL_OK;
+}
+
+static wl_result relight_run(wl_transport t, wl_lighting l, cl_mem bg, cl_mem out,
+                             wl_relight_stats *stats, const char *fn)
+{
+    wl_context ctx = t->ctx;
+    if (!l) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: lighting is NULL", fn);
+    if (wl_lighting_context(l) != ctx)
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
+                       "%s: the lighting belongs to another context than the transport", fn);
+    if (wl_lighting_cube_size(l) != t->meta.n)
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
+                       "%s: the lighting is for cube size %u but the transport for %u", fn,
+                       wl_lighting_cube_size(l), t->meta.n);
+    if (stats && stats->size != sizeof *stats)
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
+                       "%s: stats.size is %zu, expected sizeof(wl_relight_stats) = %zu", fn,
+                       stats->size, sizeof *stats);
+    cl_mem sel_index, sel_rgb;
+    size_t count;
+    WL_CHECK(wl_lighting_device_selection(l, &sel_index, &sel_rgb, &count));
+    cl_kernel kt, kr;
+    size_t local;
+    WL_CHECK(tile_kernel(ctx, &kt, &local));
+    WL_CHECK(wl_get_kernel(ctx, "sparse_product", "wl_relight_resolve_list", &kr));
+    double t0 = 0, t1 = 0, t2 = 0;
+    if (stats) {
+        WL_CHECK(wl_finish(ctx));
+        t0 = wl_now();
+    }
+    cl_uint has_bg = bg != NULL;
+    cl_mem bgm = bg ? bg : t->row_out; /* unread without a background */
+    if (t->tiles) {
+        cl_uint wide = t->index_bytes == 4, tr = t->meta.tile_rows, rows = (cl_uint)t->rows,
+                sc = (cl_uint)count;
+        cl_uint padded = (tr + WL_WLT_SLAB_ROWS - 1) / WL_WLT_SLAB_ROWS * WL_WLT_SLAB_ROWS;
+        WL_CHECK(wl_set_args(ctx, kt, "wl_relight_tiles", 19, sizeof(cl_mem), &t->tiles_dir,
+                             sizeof(cl_mem), &t->blocks, sizeof wide, &wide, sizeof tr, &tr,
+                             sizeof rows, &rows, sizeof(cl_mem), &sel_index, sizeof(cl_mem),
+                             &sel_rgb, sizeof sc, &sc, sizeof(cl_mem), &t->row_factor,
+                             sizeof(cl_mem), &t->row_out, sizeof(cl_mem), &t->touched,
+                             sizeof(cl_mem), &t->rank, sizeof t->rank_words, &t->rank_words,
+                             sizeof(cl_mem), &t->row_end, sizeof(cl_mem), &t->pixel_rows,
+                             sizeof(cl_mem), &bgm, sizeof has_bg, &has_bg, sizeof(cl_mem), &out,
+                             3 * (size_t)padded * sizeof(float), (const void *)NULL));
+        WL_CHECK(wl_launch_1d(ctx, kt, t->tiles * local, local));
+    }
+    if (stats) {
+        WL_CHECK(wl_finish(ctx));
+        t1 = wl_now();
+    }
+    if (t->leftover_count) {
+        cl_uint n = (cl_uint)t->leftover_count;
+        WL_CHECK(wl_set_args(ctx, kr, "wl_relight_resolve_list", 8, sizeof(cl_mem), &t->leftover,
+                             sizeof n, &n, sizeof(cl_mem), &t->pixel_rows, sizeof(cl_mem),
+                             &t->row_out, sizeof(cl_mem), &t->row_factor, sizeof(cl_mem), &bgm,
+                             sizeof has_bg, &has_bg, sizeof(cl_mem), &out));
+        WL_CHECK(wl_launch_1d(ctx, kr, t->leftover_count, 0));
+    }
+    if (stats) {
+        WL_CHECK(wl_finish(ctx));
+        t2 = wl_now();
+        uint64_t touched = 0, payload = 0;
+        if (t->tiles) {
+            WL_CHECK(wl_mem_read(ctx, t->touched, 0, t->tiles * 2 * sizeof(cl_uint),
+                                 t->touched_host));
+            for (size_t i = 0; i < t->tiles; i++) {
+                touched += t->touched_host[2 * i];
+                payload += t->touched_host[2 * i + 1];
+            }
+        }
+        t->last_payload = payload;
+        /* The product kernels' row traffic: per row its factor (16 bytes) and mark (4); per pixel
+         * they finish its row range (8), background (12) and value (12); per row of a pixel
+         * across two tiles its sum (16). */
+        t->last_rows_bytes = (uint64_t)t->rows * 20 + (uint64_t)t->fused_pixels * (bg ? 32 : 20) +
+                             (uint64_t)t->straddle_rows * 16;
+        stats->terms = count;
+        stats->nnz_touched = touched;
+        stats->product_ms = 1e3 * (t1 - t0);
+        stats->resolve_ms = 1e3 * (t2 - t1);
+        stats->total_ms = 1e3 * (t2 - t0);
+        /* Fields added after the first release are filled only when the caller's struct has them. */
+        if (stats->size >= offsetof(wl_relight_stats, bytes_streamed) + sizeof stats->bytes_streamed)
+            stats->bytes_streamed = payload + t->last_rows_bytes;
+    }
+    return WL_OK;
+}
+
+wl_result wl_relight(wl_transport t, wl_lighting l, const float *background_rgb, float *out_rgb,
+                     wl_relight_stats *stats)
+{
+    static const char fn[] = "wl_relight";
+    if (!t) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "%s: transport is NULL", fn);
+    wl_context ctx = t->ctx;
+    if (!out_rgb) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: out_rgb is NULL", fn);
+    double t0 = wl_now();
+    size_t bytes = t->pixels * 3 * sizeof(float);
+    if (background_rgb) WL_CHECK(wl_mem_write(ctx, t->background, 0, bytes, background_rgb));
+    WL_CHECK(relight_run(t, l, background_rgb ? t->background : NULL, t->out, stats, fn));
+    WL_CHECK(wl_mem_read(ctx, t->out, 0, bytes, out_rgb));
+    if (stats) stats->total_ms = 1e3 * (wl_now() - t0);
+    return WL_OK;
+}
+
+wl_result wl_relight_buffer(wl_transport t, wl_lighting l, wl_buffer background, wl_buffer out,
+                            wl_relight_stats *stats)
+{
+    static const char fn[] = "wl_relight_buffer";
+    if (!t) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "%s: transport is NULL", fn);
+    wl_context ctx = t->ctx;
+    size_t bytes = t->pixels * 3 * sizeof(float);
+    if (!out) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: out is NULL", fn);
+    if (out->ctx != ctx || (background && background->ctx != ctx))
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: buffer belongs to another context", fn);
+    if (out->size < bytes || (background && background->size < bytes))
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
+                       "%s: buffers must hold %zu bytes (width x height x 3 floats)", fn, bytes);
+    return relight_run(t, l, background ? background->mem : NULL, out->mem, stats, fn);
+}
+
+void wl_transport_streamed(wl_transport t, uint64_t *payload, uint64_t *lists, uint64_t *rows)
+{
+    *payload = t ? t->last_payload : 0;
+    *lists = t ? t->list_bytes : 0;
+    *rows = t ? t->last_rows_bytes : 0;
+}
+
+/* ---- Lent to the SH baseline (lib/double_product/sh_transport.c, declared in lib/double_product/sh_transport.h) ---------- */
+/* Kept apart from the wavelet path above: the SH product computes its own per-row RGB (albedo
+ * applied) and reuses the resolve kernel, the rows' coverage and the pixel ranges from here. */
+
+#include "double_product/sh_transport.h"
+
+wl_result wl_transport_resolve_rows(wl_transport t, cl_mem row_values, const float *background_rgb,
+                                    float *out_rgb, double *resolve_ms)
+{
+    wl_context ctx = t->ctx;
+    size_t bytes = t->pixels * 3 * sizeof(float);
+    if (background_rgb) WL_CHECK(wl_mem_write(ctx, t->background, 0, bytes, background_rgb));
+    cl_kernel kr;
+    WL_CHECK(wl_get_kernel(ctx, "sparse_product", "wl_relight_resolve", &kr));
+    double t0 = 0;
+    if (resolve_ms) {
+        WL_CHECK(wl_finish(ctx));
+        t0 = wl_now();
+    }
+    cl_uint has_bg = background_rgb != NULL, pixels = (cl_uint)t->pixels;
+    cl_mem bgm = background_rgb ? t->background : row_values;
+    WL_CHECK(wl_set_args(ctx, kr, "wl_relight_resolve", 7, sizeof(cl_mem), &t->pixel_rows,
+                         sizeof(cl_mem), &row_values, sizeof(cl_mem), &t->row_factor,
+                         sizeof(cl_mem), &bgm, sizeof has_bg, &has_bg, sizeof pixels, &pixels,
+                         sizeof(cl_mem), &t->out));
+    WL_CHECK(wl_launch_1d(ctx, kr, t->pixels, 0));
+    if (resolve_ms) {
+        WL_CHECK(wl_finish(ctx));
+        *resolve_ms = 1e3 * (wl_now() - t0);
+    }
+    return bytes ? wl_mem_read(ctx, t->out, 0, bytes, out_rgb) : WL_OK;
+}

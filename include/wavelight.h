@@ -574,6 +574,17 @@ WL_API wl_result wl_bench_rays(wl_scene scene, const wl_precompute_options *opts
  * scale * bilinear(image, latlong(to_world^-1 d)) (envmap), or a constant. */
 typedef struct wl_environment_t *wl_environment;
 
+/* What an image-mode precompute's side file T.wlt.miss records, as its reader validates it (no
+ * device): the film, the samples per pixel edge S of the precompute, and the job it belongs to
+ * (equal to wl_transport_info.job_hash of its .wlt). ctx may be NULL (errors then go to the
+ * thread's slot, as for wl_context_create). */
+typedef struct wl_miss_info {
+    size_t size; /* sizeof(wl_miss_info), set by the caller */
+    unsigned width, height, samples;
+    uint64_t job_hash;
+} wl_miss_info;
+WL_API wl_result wl_miss_info_read(wl_context ctx, const char *path, wl_miss_info *out);
+
 /* Reads a lat-long image (see wl_cubemap_load_latlong; NaN/Inf refused, negatives clamped).
  * to_world: row-major 4x4 whose rotation part is used (NULL: identity). */
 WL_API wl_result wl_environment_load(wl_context ctx, const char *path, double scale,

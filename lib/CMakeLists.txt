@@ -6,9 +6,8 @@ add_library(wavelight SHARED
   core/buffer.c
   core/diag.c
   io/mapped_file.c
-  formats/wlt.c
-  formats/miss.c
   formats/image_io.cpp
+  formats/miss_info.c
   wavelet/haar.c
   wavelet/select.c
   wavelet/linear.c
@@ -17,7 +16,6 @@ add_library(wavelight SHARED
   sphere/envmap.c
   sphere/sh.c
   sphere/sky.c
-  scene/camera.c
   double_product/transport.c
   double_product/sh_transport.c
   double_product/importance.c
@@ -35,6 +33,19 @@ set_target_properties(wavelight PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   PUBLIC_HEADER ${PROJECT_SOURCE_DIR}/include/wavelight.h)
 wl_target_warnings(wavelight)
+
+# The I/O layer and the file formats' parsers and writers need no OpenCL, no device and no other
+# dependency: in their own object library, so the fuzz harnesses and tests that read files link
+# them alone (tests/fuzz/fuzz.cmake), which proves it.
+add_library(wavelight_formats OBJECT io/codec.c io/atomic_file.c io/journal.c io/container.c
+  formats/wlt.c formats/sht.c formats/miss.c scene/camera.c)
+target_include_directories(wavelight_formats PRIVATE ${PROJECT_SOURCE_DIR}/include
+  ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(wavelight_formats PRIVATE CL_TARGET_OPENCL_VERSION=120)
+target_link_libraries(wavelight_formats PRIVATE OpenCL::OpenCL) # headers only: nothing is called
+set_target_properties(wavelight_formats PROPERTIES C_VISIBILITY_PRESET hidden)
+wl_target_warnings(wavelight_formats)
+target_link_libraries(wavelight PRIVATE wavelight_formats)
 
 # Scenes (Mitsuba XML through expat, meshes through Assimp, BSDFs) in their own object library, so
 # that tests linking $<TARGET_OBJECTS:wavelight> do not inherit the expat and Assimp dependencies.

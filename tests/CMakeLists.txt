@@ -22,10 +22,20 @@ function(wl_add_test name)
   endif()
 endfunction()
 
+# wl_link_formats(target): builds target with the I/O layer and the format parsers alone
+# (wavelight_formats: no OpenCL, no device), for tests and harnesses of file formats.
+function(wl_link_formats target)
+  target_sources(${target} PRIVATE $<TARGET_OBJECTS:wavelight_formats>)
+  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support
+    ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}/include)
+  target_compile_definitions(${target} PRIVATE CL_TARGET_OPENCL_VERSION=120)
+  target_link_libraries(${target} PRIVATE OpenCL::OpenCL Threads::Threads m)
+endfunction()
+
 # wl_link_internals(target): builds target with the library's objects instead of linking the
 # shared library, so that it reaches internal entry points (lib/*.h) the library does not export.
 function(wl_link_internals target)
-  target_sources(${target} PRIVATE $<TARGET_OBJECTS:wavelight>)
+  target_sources(${target} PRIVATE $<TARGET_OBJECTS:wavelight> $<TARGET_OBJECTS:wavelight_formats>)
   target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support
     ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}/include)
   target_compile_definitions(${target} PRIVATE CL_TARGET_OPENCL_VERSION=120)
@@ -67,6 +77,7 @@ include(select.cmake)
 include(real.cmake)
 include(install.cmake)
 include(scene.cmake)
+include(formats.cmake)
 include(wlt.cmake)
 include(baselines.cmake)
 include(precompute.cmake)

@@ -33,7 +33,7 @@ wl_hostile(camera_near "camera_near.xml:1: <sensor>: near_clip 1e.300 is not in"
   ${_pre} ${_h}/camera_near.xml ${_o})
 wl_hostile(camera_lookat "camera_lookat.xml:1: invalid <lookat>: origin equals target"
   ${_pre} ${_h}/camera_lookat.xml ${_o})
-wl_hostile(sh_terms "k.wlt.sh: header: K is not a square" bench ${_h}/k.wlt --select sh --terms 4)
+wl_hostile(sh_terms "k.wlt.sh: META: K is not a square" bench ${_h}/k.wlt --select sh --terms 4)
 wl_hostile(miss_nan "nan.wlt.miss: camera: camera-to-world entry 0 is not finite"
   render ${_h}/nan.wlt --terms all -o x.png)
 wl_hostile(vertex_quad "quad_v.wlt.ply\" is not one mesh of triangles .1 meshes, 1 faces"

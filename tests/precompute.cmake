@@ -1,14 +1,13 @@
 # Transport precompute and brute-force reference (labels precompute, e2e). test_precompute reads
-# the .wlt back through lib/formats/wlt.c, compiled in since the library does not export its parser.
-wl_add_test(test_precompute SOURCES precompute/test_precompute.c ${PROJECT_SOURCE_DIR}/lib/formats/wlt.c
-  ${PROJECT_SOURCE_DIR}/lib/scene/camera.c
+# the .wlt back through lib/formats/wlt.c (wl_link_formats), since the library does not export its parser.
+wl_add_test(test_precompute SOURCES precompute/test_precompute.c
   LABELS precompute e2e TIMEOUT 600)
-target_include_directories(test_precompute PRIVATE ${PROJECT_SOURCE_DIR}/lib)
-target_link_libraries(test_precompute PRIVATE Threads::Threads)
+wl_link_formats(test_precompute)
 # The SH baseline through the precompute: the ".sh" companion, its resume, and wl_relight_sh end
 # to end against closed forms and the wavelet product (lib/double_product/sh_transport.c).
 wl_add_test(test_sh_precompute SOURCES precompute/test_sh_precompute.c LABELS precompute baselines e2e
   TIMEOUT 600)
+wl_link_formats(test_sh_precompute) # reads the .sh through its parser
 
 set(_e2e @SRC@/tests/e2e)
 wl_add_cli_test(cli_precompute_plane LABELS precompute e2e

@@ -2,11 +2,9 @@
 # library (tests/double_product/test_vertex.c); the CLI tests precompute tests/e2e/vertex_sphere.xml in vertex
 # mode and tests/e2e/sphere_cube_const.xml in image mode once (fixture vertex_wlt), render the
 # first to a PLY and to images, the second without --env, and show the errors.
-wl_add_test(test_vertex SOURCES double_product/test_vertex.c ${PROJECT_SOURCE_DIR}/lib/formats/wlt.c
-  ${PROJECT_SOURCE_DIR}/lib/scene/camera.c
+wl_add_test(test_vertex SOURCES double_product/test_vertex.c
   LABELS precompute e2e TIMEOUT 600)
-target_include_directories(test_vertex PRIVATE ${PROJECT_SOURCE_DIR}/lib)
-target_link_libraries(test_vertex PRIVATE Threads::Threads)
+wl_link_formats(test_vertex)
 
 set(_e2e @SRC@/tests/e2e)
 set(_vwlt ${CMAKE_CURRENT_BINARY_DIR}/cli-cli_vertex_precompute/v.wlt)

@@ -164,22 +164,6 @@ static void shell_words(int argc, char **argv, char *buf, size_t cap)
 
 /* ---- The scene's reference ---------------------------------------------------------------- */
 
-/* The samples per pixel edge S and the job hash of T.wlt.miss (docs/PRECOMPUTE.md). */
-static int read_miss_header(const char *path, unsigned *S, uint64_t *hash)
-{
-    unsigned char b[32];
-    FILE *f = fopen(path, "rb");
-    if (!f) return -1;
-    size_t got = fread(b, 1, sizeof b, f);
-    fclose(f);
-    if (got != sizeof b || memcmp(b, "WLMISS01", 8) != 0) return -1;
-    uint32_t s;
-    memcpy(&s, b + 20, 4);
-    memcpy(hash, b + 24, 8);
-    *S = s;
-    return 0;
-}
-
 /* The camera ray of the precompute's camera as the .wlt stores it (wl_scene_camera_ray's model). */
 static void wlt_camera_ray(const wl_transport_info *in, double px, double py, double o[3], double d[3])
 {
@@ -598,13 +582,14 @@ int cmd_report(int argc, char **argv)
     }
 
     if (a.scene) {
-        uint64_t hash = 0;
-        if (read_miss_header(miss_path, &S, &hash) != 0 || S < 1 || S > WL_MAX_SAMPLES) {
-            fprintf(stderr, "relight report: cannot read the samples per pixel from %s (the precompute writes it "
-                            "beside the .wlt)\n", miss_path);
+        wl_miss_info mi = {.size = sizeof mi};
+        if (wl_miss_info_read(ctx, miss_path, &mi) != WL_OK) {
+            fprintf(stderr, "relight report: cannot read the samples per pixel (the precompute writes "
+                            "them beside the .wlt): %s\n", wl_last_error_message(ctx));
             goto done;
         }
-        if (hash != info->job_hash) {
+        S = mi.samples;
+        if (mi.job_hash != info->job_hash) {
             fprintf(stderr, "relight report: %s belongs to another precompute than %s\n", miss_path, a.wlt);
             goto done;
         }

@@ -19,80 +19,13 @@
 #include "io/bytes.h"
 #include "formats/wlt.h"
 
-#define JREC_MAGIC "WSHC"
-#define JREC_BYTES 24u /* magic, u32 rows, u64 first row, u32 payload CRC, u32 CRC of bytes 0..19 */
-#define PATH_CAP 4096
-
-/* ---- Layout ------------------------------------------------------------------------------ */
-
-
-static uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
-
-uint64_t wl_sht_albedo_at(void) { return WL_SHT_HEADER_BYTES; }
-uint64_t wl_sht_coef_at(uint64_t rows) { return align_up(WL_SHT_HEADER_BYTES + 12 * rows, WL_SHT_ALIGN); }
-uint64_t wl_sht_file_bytes(uint64_t rows, uint32_t K) { return wl_sht_coef_at(rows) + 4 * rows * K; }
-
-void wl_sht_header_encode(uint8_t *h, const char *magic, const wl_sht_meta *m, uint32_t crc_albedo,
-                          uint32_t crc_coef)
-{
-    memset(h, 0, WL_SHT_HEADER_BYTES);
-    memcpy(h, magic, 8);
-    wl_put32(h, 8, WL_SHT_VERSION);
-    wl_put32(h, 12, WL_SHT_HEADER_BYTES);
-    wl_put32(h, 16, m->K);
-    wl_put32(h, 20, m->n);
-    wl_put32(h, 24, m->mode);
-    wl_put32(h, 28, m->width);
-    wl_put32(h, 32, m->height);
-    wl_put32(h, 36, m->chunk_rows);
-    wl_put64(h, 40, m->rows);
-    wl_put64(h, 48, m->job_hash);
-    wl_put32(h, WL_SHT_CRC_ALBEDO_AT, crc_albedo);
-    wl_put32(h, WL_SHT_CRC_COEF_AT, crc_coef);
-    wl_put32(h, WL_SHT_HEADER_CRC_AT, wl_crc32(0, h, WL_SHT_HEADER_CRC_AT));
-}
-
-static int is_square_terms(uint32_t K)
-{
-    if (K < 1 || K > WL_SHT_MAX_TERMS) return 0; /* first: L * L below must not wrap */
-    uint32_t L = 1;
-    while (L * L < K) L++;
-    return L * L == K;
-}
-
-/* The fields' ranges; NULL if they are fine, else what is wrong. */
-static const char *meta_problem(const wl_sht_meta *m)
-{
-    if (!is_square_terms(m->K)) return "K is not a square L^2 in [1, 1024]";
-    if (m->n < 1 || m->n > WL_CUBE_MAX || (m->n & (m->n - 1))) return "cube size is not a power of two in [1, 512]";
-    if (m->mode != WL_TRANSPORT_IMAGE && m->mode != WL_TRANSPORT_VERTEX) return "unknown mode";
-    if (m->width < 1 || m->height < 1 || (m->mode == WL_TRANSPORT_VERTEX && m->height != 1))
-        return "width or height out of range";
-    if (m->chunk_rows < 1 || m->chunk_rows > WL_WLT_MAX_TILE_ROWS) return "chunk rows out of range";
-    if (m->rows > UINT32_MAX) return "more than 2^32 - 1 rows";
-    return NULL;
-}
-
-static void header_decode(const uint8_t *h, wl_sht_meta *m)
-{
-    m->K = wl_get32(h, 16);
-    m->n = wl_get32(h, 20);
-    m->mode = wl_get32(h, 24);
-    m->width = wl_get32(h, 28);
-    m->height = wl_get32(h, 32);
-    m->chunk_rows = wl_get32(h, 36);
-    m->rows = wl_get64(h, 40);
-    m->job_hash = wl_get64(h, 48);
-}
-
 /* ---- Writer ----------------------------------------------------------------------------- */
 
 struct wl_sht_writer_t {
     wl_context ctx; /* retained */
     wl_sht_meta meta;
-    char *path, *jpath;
-    FILE *f;
-    uint64_t rows;   /* rows in the journal */
+    char *path;
+    wl_sht_journal *journal;
     size_t N, blocks, rows_pad;
     cl_mem table;    /* blocks x N float16: Y_i(d_t), zero past K */
     cl_mem texels;   /* rows_pad x N */
@@ -110,16 +43,21 @@ static char *concat(const char *a, const char *b)
     return s;
 }
 
+/* The io layer's error as the context's, prefixed by nothing: its messages name the files. */
+static wl_result io_error(wl_context ctx, const wl_io_error *e)
+{
+    return wl_fail(ctx, e->code, "%s", e->message);
+}
+
 void wl_sht_writer_abort(wl_sht_writer w)
 {
     if (!w) return;
-    if (w->f) fclose(w->f);
+    wl_sht_journal_abort(w->journal);
     wl_mem_free(w->table);
     wl_mem_free(w->texels);
     wl_mem_free(w->out);
     free(w->payload);
     free(w->path);
-    free(w->jpath);
     wl_context_release(w->ctx);
     free(w);
 }
@@ -155,35 +93,13 @@ static wl_result upload_table(wl_sht_writer w)
     return r;
 }
 
-static wl_result jfail_io(wl_sht_writer w, const char *what)
-{
-    return wl_fail(w->ctx, WL_ERROR_IO, "cannot %s %s: %s", what, w->jpath, strerror(errno));
-}
-
-/* Reads one record header and payload into w->payload; 1 for a valid record, 0 at a clean end,
- * -1 for a torn or corrupt one. */
-static int read_record(wl_sht_writer w, uint64_t *first, uint32_t *rows)
-{
-    uint8_t h[JREC_BYTES];
-    size_t got = fread(h, 1, sizeof h, w->f);
-    if (got == 0 && feof(w->f)) return 0;
-    if (got != sizeof h || memcmp(h, JREC_MAGIC, 4) || wl_crc32(0, h, 20) != wl_get32(h, 20)) return -1;
-    *rows = wl_get32(h, 4);
-    *first = wl_get64(h, 8);
-    if (*rows == 0 || *rows > w->meta.chunk_rows || *first + *rows > w->meta.rows) return -1;
-    size_t bytes = (size_t)*rows * (3 + w->meta.K) * sizeof(float);
-    if (fread(w->payload, 1, bytes, w->f) != bytes) return -1;
-    if (wl_crc32(0, w->payload, bytes) != wl_get32(h, 16)) return -1;
-    return 1;
-}
-
 wl_result wl_sht_writer_open(wl_context ctx, const char *path, const wl_sht_meta *meta, int resume,
                              uint64_t keep_rows, wl_sht_writer *out, uint64_t *rows_done)
 {
     static const char fn[] = "wl_sht_writer_open";
     *out = NULL;
     *rows_done = 0;
-    const char *bad = meta_problem(meta);
+    const char *bad = wl_sht_meta_problem(meta);
     if (bad) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: %s: %s", fn, path, bad);
     wl_sht_writer w = calloc(1, sizeof *w);
     if (!w) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
@@ -194,9 +110,8 @@ wl_result wl_sht_writer_open(wl_context ctx, const char *path, const wl_sht_meta
     w->blocks = (meta->K + 15) / 16;
     w->rows_pad = (meta->chunk_rows + WL_SHT_ROWS - 1) / WL_SHT_ROWS * WL_SHT_ROWS;
     w->path = concat(path, "");
-    w->jpath = concat(path, ".partial");
     w->payload = malloc((size_t)meta->chunk_rows * (3 + meta->K) * sizeof(float));
-    if (!w->path || !w->jpath || !w->payload) {
+    if (!w->path || !w->payload) {
         wl_sht_writer_abort(w);
         return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     }
@@ -226,43 +141,12 @@ wl_result wl_sht_writer_open(wl_context ctx, const char *path, const wl_sht_meta
         return r;
     }
 
-    uint8_t hdr[WL_SHT_HEADER_BYTES];
-    wl_sht_header_encode(hdr, WL_SHT_JMAGIC, meta, 0, 0);
-    if (resume && (w->f = fopen(w->jpath, "r+b"))) {
-        uint8_t old[WL_SHT_HEADER_BYTES];
-        if (fread(old, 1, sizeof old, w->f) != sizeof old || memcmp(old, hdr, sizeof hdr)) {
-            wl_sht_writer_abort(w);
-            return wl_fail(ctx, WL_ERROR_BAD_DATA,
-                           "journal %s.partial belongs to another job (its header differs: another "
-                           "scene, cube size or number of SH terms); remove it or start without "
-                           "resume", path);
-        }
-        long good = WL_SHT_HEADER_BYTES;
-        uint64_t first = 0;
-        uint32_t rows = 0;
-        /* Whole records in order, up to the rows the .wlt journal kept; a torn record (killed
-         * mid-write) or one past keep_rows is cut off and computed again. */
-        while (read_record(w, &first, &rows) == 1 && first == w->rows && first + rows <= keep_rows &&
-               (rows == meta->chunk_rows || first + rows == meta->rows)) {
-            w->rows += rows;
-            good = ftell(w->f);
-            if (good < 0) break;
-        }
-        if (good < 0 || fflush(w->f) || ftruncate(fileno(w->f), good) || fseek(w->f, good, SEEK_SET)) {
-            r = jfail_io(w, "truncate");
-            wl_sht_writer_abort(w);
-            return r;
-        }
-    } else {
-        if (w->f) fclose(w->f);
-        w->f = fopen(w->jpath, "w+b");
-        if (!w->f || fwrite(hdr, 1, sizeof hdr, w->f) != sizeof hdr || fflush(w->f)) {
-            r = jfail_io(w, "write");
-            wl_sht_writer_abort(w);
-            return r;
-        }
+    wl_io_error e;
+    if (wl_sht_journal_open(path, meta, resume, keep_rows, &w->journal, rows_done, &e) != WL_OK) {
+        r = io_error(ctx, &e);
+        wl_sht_writer_abort(w);
+        return r;
     }
-    *rows_done = w->rows;
     *out = w;
     return WL_OK;
 }
@@ -281,12 +165,13 @@ wl_result wl_sht_writer_add(wl_sht_writer w, uint64_t first_row, size_t rows, co
     wl_context ctx = w->ctx;
     if (rows == 0) return WL_OK;
     if (!texels || !info) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: NULL argument", fn);
-    if (first_row != w->rows || rows > w->meta.chunk_rows || first_row + rows > w->meta.rows)
+    uint64_t have = wl_sht_journal_rows(w->journal);
+    if (first_row != have || rows > w->meta.chunk_rows || first_row + rows > w->meta.rows)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
-                       "%s: rows %llu..%llu do not follow the %llu rows of %s (chunks of %u, %llu in all)",
-                       fn, (unsigned long long)first_row, (unsigned long long)(first_row + rows),
-                       (unsigned long long)w->rows, w->jpath, w->meta.chunk_rows,
-                       (unsigned long long)w->meta.rows);
+                       "%s: rows %llu..%llu do not follow the %llu rows of %s.partial (chunks of %u, "
+                       "%llu in all)", fn, (unsigned long long)first_row,
+                       (unsigned long long)(first_row + rows), (unsigned long long)have, w->path,
+                       w->meta.chunk_rows, (unsigned long long)w->meta.rows);
     const size_t N = w->N, K = w->meta.K;
     for (size_t i = 0; i < rows * N; i++)
         if (!isfinite(texels[i]))
@@ -309,109 +194,20 @@ wl_result wl_sht_writer_add(wl_sht_writer w, uint64_t first_row, size_t rows, co
         if (!isfinite(coef[i]))
             return wl_fail(ctx, WL_ERROR_BAD_DATA, "%s: the projection of row %llu is not finite", fn,
                            (unsigned long long)(first_row + i / K));
-    size_t bytes = rows * (3 + K) * sizeof(float);
-    uint8_t h[JREC_BYTES];
-    memcpy(h, JREC_MAGIC, 4);
-    wl_put32(h, 4, (uint32_t)rows);
-    wl_put64(h, 8, first_row);
-    wl_put32(h, 16, wl_crc32(0, w->payload, bytes));
-    wl_put32(h, 20, wl_crc32(0, h, 20));
-    if (fwrite(h, 1, sizeof h, w->f) != sizeof h || fwrite(w->payload, 1, bytes, w->f) != bytes ||
-        fflush(w->f))
-        return jfail_io(w, "append to");
-    w->rows += rows;
-    return WL_OK;
-}
-
-static int pwrite_all(int fd, const void *data, size_t bytes, uint64_t at)
-{
-    const uint8_t *p = data;
-    while (bytes) {
-        ssize_t k = pwrite(fd, p, bytes, (off_t)at);
-        if (k < 0 && errno == EINTR) continue;
-        if (k <= 0) return 0;
-        p += k;
-        at += (uint64_t)k;
-        bytes -= (size_t)k;
-    }
-    return 1;
-}
-
-static void sync_folder(const char *path)
-{
-    char *copy = concat(path, "");
-    if (!copy) return;
-    int fd = open(dirname(copy), O_RDONLY);
-    if (fd >= 0) {
-        fsync(fd);
-        close(fd);
-    }
-    free(copy);
-}
-
-/* Streams the journal once into the two sections (each record's rows at their offsets, the CRCs
- * accumulated in row order), then the header. */
-static wl_result write_final(wl_sht_writer w, int fd, const char *tmp)
-{
-    wl_context ctx = w->ctx;
-    const wl_sht_meta *m = &w->meta;
-    if (w->rows != m->rows)
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s holds %llu rows, the job has %llu",
-                       w->jpath, (unsigned long long)w->rows, (unsigned long long)m->rows);
-    if (fflush(w->f) || fseek(w->f, WL_SHT_HEADER_BYTES, SEEK_SET)) return jfail_io(w, "read");
-    uint32_t crc_a = 0, crc_c = 0;
-    uint64_t rows = 0, first = 0, coef_at = wl_sht_coef_at(m->rows);
-    uint32_t n = 0;
-    while (rows < m->rows) {
-        if (read_record(w, &first, &n) != 1 || first != rows)
-            return wl_fail(ctx, WL_ERROR_BAD_DATA, "journal %s changed or is corrupt at row %llu",
-                           w->jpath, (unsigned long long)rows);
-        const float *alb = w->payload, *coef = w->payload + 3 * (size_t)n;
-        size_t ab = (size_t)n * 3 * sizeof(float), cb = (size_t)n * m->K * sizeof(float);
-        crc_a = wl_crc32(crc_a, alb, ab);
-        crc_c = wl_crc32(crc_c, coef, cb);
-        if (!pwrite_all(fd, alb, ab, wl_sht_albedo_at() + 12 * first) ||
-            !pwrite_all(fd, coef, cb, coef_at + 4 * first * m->K))
-            return wl_fail(ctx, WL_ERROR_IO, "cannot write %s: %s", tmp, strerror(errno));
-        rows += n;
-    }
-    uint8_t pad[WL_SHT_ALIGN] = {0}, hdr[WL_SHT_HEADER_BYTES];
-    uint64_t pad_at = wl_sht_albedo_at() + 12 * m->rows;
-    wl_sht_header_encode(hdr, WL_SHT_MAGIC, m, crc_a, crc_c);
-    if (!pwrite_all(fd, pad, (size_t)(coef_at - pad_at), pad_at) ||
-        !pwrite_all(fd, hdr, sizeof hdr, 0) || ftruncate(fd, (off_t)wl_sht_file_bytes(m->rows, m->K)) ||
-        fsync(fd))
-        return wl_fail(ctx, WL_ERROR_IO, "cannot write %s: %s", tmp, strerror(errno));
+    wl_io_error e;
+    if (wl_sht_journal_append(w->journal, first_row, rows, alb, coef, &e) != WL_OK)
+        return io_error(ctx, &e);
     return WL_OK;
 }
 
 wl_result wl_sht_writer_finish(wl_sht_writer w)
 {
-    wl_context ctx = w->ctx;
-    char tmp[PATH_CAP];
-    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld", w->path, (long)getpid()) >= (int)sizeof tmp) {
-        wl_result r = wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "path too long: %s", w->path);
-        wl_sht_writer_abort(w);
-        return r;
-    }
-    int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    wl_result r = fd >= 0 ? WL_OK : wl_fail(ctx, WL_ERROR_IO, "cannot create %s: %s", tmp, strerror(errno));
-    if (r == WL_OK) r = write_final(w, fd, tmp);
-    if (fd >= 0 && close(fd) && r == WL_OK)
-        r = wl_fail(ctx, WL_ERROR_IO, "cannot write %s: %s", tmp, strerror(errno));
-    if (r == WL_OK && rename(tmp, w->path))
-        r = wl_fail(ctx, WL_ERROR_IO, "cannot rename %s to %s: %s", tmp, w->path, strerror(errno));
-    if (r != WL_OK) {
-        if (fd >= 0) remove(tmp);
-        wl_sht_writer_abort(w); /* the journal stays */
-        return r;
-    }
-    sync_folder(w->path);
-    fclose(w->f);
-    w->f = NULL;
-    remove(w->jpath);
+    wl_io_error e;
+    wl_result r = wl_sht_journal_finish(w->journal, &e);
+    w->journal = NULL; /* finish freed it (and kept the file for a resume if it failed) */
+    if (r != WL_OK) r = io_error(w->ctx, &e);
     wl_sht_writer_abort(w);
-    return WL_OK;
+    return r;
 }
 
 /* ---- Loader ------------------------------------------------------------------------------ */
@@ -443,96 +239,43 @@ void wl_sh_transport_release(wl_sh_transport s)
 
 size_t wl_sh_transport_terms(wl_sh_transport s) { return s ? s->meta.K : 0; }
 
-/* Everything the product and the resolve rely on, before anything touches the device. */
-wl_result wl_sht_parse(const uint8_t *d, size_t size, wl_sht_meta *m, wl_wlt_error *err)
-{
-    if (size < WL_SHT_HEADER_BYTES)
-        return wl_wlt_fail(
-            err, WL_ERROR_BAD_DATA,
-            "%zu bytes is too short for an SH transport file (the header alone is %u)", size,
-            WL_SHT_HEADER_BYTES);
-    if (!memcmp(d, WL_SHT_JMAGIC, 8))
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
-                           "an unfinished SH projection journal, not an SH transport file (resume "
-                           "the precompute)");
-    if (memcmp(d, WL_SHT_MAGIC, 8))
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "not an SH transport file (bad magic)");
-    uint32_t version = wl_get32(d, 8);
-    if (version > WL_SHT_VERSION)
-        return wl_wlt_fail(err, WL_ERROR_UNSUPPORTED,
-                           "format version %u; this library reads version %u", version,
-                           WL_SHT_VERSION);
-    if (version != WL_SHT_VERSION || wl_get32(d, 12) != WL_SHT_HEADER_BYTES)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "bad version %u or header size %u", version,
-                           wl_get32(d, 12));
-    if (wl_crc32(0, d, WL_SHT_HEADER_CRC_AT) != wl_get32(d, WL_SHT_HEADER_CRC_AT))
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "header checksum mismatch (corrupted)");
-    header_decode(d, m);
-    const char *bad = meta_problem(m);
-    if (bad) return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "header: %s", bad);
-    for (size_t i = 64; i < WL_SHT_HEADER_CRC_AT; i++)
-        if (d[i])
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "header: reserved byte %zu is not zero", i);
-    uint64_t want = wl_sht_file_bytes(m->rows, m->K);
-    if (size != want)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
-                           "%zu bytes, but %llu rows x %u terms make %llu (truncated or extended)",
-                           size, (unsigned long long)m->rows, m->K, (unsigned long long)want);
-    uint64_t a0 = wl_sht_albedo_at(), c0 = wl_sht_coef_at(m->rows);
-    if (wl_crc32(0, d + a0, (size_t)(12 * m->rows)) != wl_get32(d, WL_SHT_CRC_ALBEDO_AT))
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "section albedo: checksum mismatch (corrupted)");
-    if (wl_crc32(0, d + c0, (size_t)(4 * m->rows * m->K)) != wl_get32(d, WL_SHT_CRC_COEF_AT))
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
-                           "section coefficients: checksum mismatch (corrupted)");
-    for (uint64_t i = a0 + 12 * m->rows; i < c0; i++)
-        if (d[i])
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "padding byte %llu is not zero",
-                               (unsigned long long)i);
-    for (uint64_t i = 0; i < 3 * m->rows; i++) {
-        float v;
-        memcpy(&v, d + a0 + 4 * i, 4);
-        if (!(v >= 0.0f) || isinf(v))
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
-                               "row %llu: albedo %g is negative or not finite",
-                               (unsigned long long)(i / 3), (double)v);
-    }
-    for (uint64_t i = 0; i < m->rows * m->K; i++) {
-        float v;
-        memcpy(&v, d + c0 + 4 * i, 4);
-        if (!isfinite(v))
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "row %llu, term %llu: value is not finite",
-                               (unsigned long long)(i / m->K), (unsigned long long)(i % m->K));
-    }
-    return WL_OK;
-}
-
 /* The .wlt a ".sh" was written beside: if it is there and its header is a valid one, it must be
  * the job the .sh was projected from (a later precompute without --sh leaves an old .sh behind). */
 static wl_result check_sibling(wl_context ctx, const char *path, const wl_sht_meta *m)
 {
     size_t len = strlen(path);
     if (len < 4 || strcmp(path + len - 3, ".sh")) return WL_OK;
-    char wlt[PATH_CAP];
-    if (len - 3 >= sizeof wlt) return WL_OK;
-    memcpy(wlt, path, len - 3);
+    char *wlt = concat(path, "");
+    if (!wlt) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
     wlt[len - 3] = 0;
-    FILE *f = fopen(wlt, "rb");
-    if (!f) return WL_OK;
-    uint8_t h[WL_WLT_HEADER_BYTES];
-    size_t got = fread(h, 1, sizeof h, f);
-    fclose(f);
-    if (got != sizeof h || memcmp(h, "WLT1", 4) || wl_crc32(0, h, 1020) != wl_get32(h, 1020)) return WL_OK;
-    uint64_t rows = wl_get64(h, 56), job = wl_get64(h, 80);
-    uint32_t n = wl_get32(h, 16);
-    if (rows == m->rows && job == m->job_hash && n == m->n) return WL_OK;
-    return wl_fail(ctx, WL_ERROR_BAD_DATA,
-                   "%s does not belong to %s: it was projected from job %016llx (%llu rows, cube %u), "
-                   "%s is job %016llx (%llu rows, cube %u); precompute again with --sh",
-                   path, wlt, (unsigned long long)m->job_hash, (unsigned long long)m->rows, m->n, wlt,
-                   (unsigned long long)job, (unsigned long long)rows, n);
+    const uint8_t *d;
+    size_t size;
+    wl_wlt_view v;
+    wl_io_error e;
+    wl_result r = WL_OK;
+    FILE *probe = fopen(wlt, "rb"); /* no .wlt beside it: nothing to compare */
+    if (probe) {
+        fclose(probe);
+        if (wl_file_map(ctx, wlt, &d, &size) == WL_OK) {
+            wl_clear_error(ctx);
+            int ok = wl_wlt_peek(d, size, &v, &e) == WL_OK;
+            wl_file_unmap(d, size);
+            if (ok && !(v.rows == m->rows && v.meta.job_hash == m->job_hash && v.meta.n == m->n))
+                r = wl_fail(ctx, WL_ERROR_BAD_DATA,
+                            "%s does not belong to %s: it was projected from job %016llx (%llu rows, "
+                            "cube %u), %s is job %016llx (%llu rows, cube %u); precompute again with "
+                            "--sh", path, wlt, (unsigned long long)m->job_hash,
+                            (unsigned long long)m->rows, m->n, wlt, (unsigned long long)v.meta.job_hash,
+                            (unsigned long long)v.rows, v.meta.n);
+        } else {
+            wl_clear_error(ctx);
+        }
+    }
+    free(wlt);
+    return r;
 }
 
-static wl_result upload(wl_sh_transport s, const uint8_t *d)
+static wl_result upload(wl_sh_transport s, const wl_sht_view *v)
 {
     wl_context ctx = s->ctx;
     const wl_sht_meta *m = &s->meta;
@@ -548,12 +291,12 @@ static wl_result upload(wl_sh_transport s, const uint8_t *d)
     WL_CHECK(wl_mem_alloc(ctx, (rows ? rows : 1) * 4 * sizeof(float), &s->row_out));
     WL_CHECK(wl_mem_alloc(ctx, 3 * 16 * s->lblocks * sizeof(float), &s->light));
     float zero[16] = {0};
-    if (cbytes) WL_CHECK(wl_mem_write(ctx, s->coef, 0, cbytes, d + wl_sht_coef_at(m->rows)));
+    if (cbytes) WL_CHECK(wl_mem_write(ctx, s->coef, 0, cbytes, v->coef));
     WL_CHECK(wl_mem_write(ctx, s->coef, cbytes, sizeof zero, zero));
     float *a4 = malloc((rows ? rows : 1) * 4 * sizeof *a4);
     if (!a4) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", s->path);
     for (size_t r = 0; r < rows; r++) {
-        memcpy(a4 + 4 * r, d + wl_sht_albedo_at() + 12 * r, 12);
+        memcpy(a4 + 4 * r, v->albedo + 3 * r, 12);
         a4[4 * r + 3] = 0.0f;
     }
     wl_result res = rows ? wl_mem_write(ctx, s->albedo, 0, rows * 4 * sizeof *a4, a4) : WL_OK;
@@ -572,10 +315,11 @@ wl_result wl_sh_transport_load(wl_context ctx, const char *path, wl_sh_transport
     const uint8_t *d;
     size_t size;
     WL_CHECK(wl_file_map(ctx, path, &d, &size));
-    wl_sht_meta m;
+    wl_sht_view v;
     wl_sh_transport s = NULL;
-    wl_wlt_error e;
-    wl_result r = wl_sht_parse(d, size, &m, &e);
+    wl_io_error e;
+    wl_result r = wl_sht_parse(d, size, &v, &e);
+    const wl_sht_meta m = v.meta;
     if (r != WL_OK) r = wl_fail(ctx, r, "%s: %s", path, e.message);
     if (r == WL_OK) r = check_sibling(ctx, path, &m);
     if (r == WL_OK && !(s = calloc(1, sizeof *s)))
@@ -589,7 +333,7 @@ wl_result wl_sh_transport_load(wl_context ctx, const char *path, wl_sh_transport
         s->light_host = malloc(3 * 16 * s->lblocks * sizeof *s->light_host);
         if (!s->path || !s->light_host) r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
     }
-    if (r == WL_OK) r = upload(s, d);
+    if (r == WL_OK) r = upload(s, &v);
     wl_file_unmap(d, size);
     if (r != WL_OK) {
         wl_sh_transport_release(s);

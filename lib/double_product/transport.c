@@ -226,7 +226,7 @@ wl_result wl_transport_load(wl_context ctx, const char *path, wl_transport *out)
     size_t size;
     WL_CHECK(wl_file_map(ctx, path, &data, &size));
     wl_wlt_view v;
-    wl_wlt_error e = {0, ""};
+    wl_io_error e = {0, ""};
     wl_result r = wl_wlt_parse(data, size, &v, &e);
     wl_transport t = NULL;
     if (r != WL_OK) {

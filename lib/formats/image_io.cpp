@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "core/wl_internal.h"
+#include "io/io.h"
 
 namespace {
 
@@ -171,9 +172,10 @@ extern "C" wl_result wl_image_write(wl_context ctx, const char *path, const floa
     auto out = OIIO::ImageOutput::create(path);
     if (!out)
         return wl_fail(ctx, WL_ERROR_IO, "cannot write %s: %s", path, collect_errors("").c_str());
-    static std::atomic<unsigned> counter{0};
-    std::string tmp = std::string(path) + ".tmp-" + std::to_string((long)getpid()) + "-" +
-                      std::to_string(counter++);
+    char *tmp_name = wl_atomic_temp_name(path);
+    if (!tmp_name) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "cannot write %s: out of host memory", path);
+    std::string tmp = tmp_name;
+    free(tmp_name);
 
     size_t count = (size_t)width * height * 3;
     std::vector<unsigned char> bytes;
@@ -204,11 +206,7 @@ extern "C" wl_result wl_image_write(wl_context ctx, const char *path, const floa
         return wl_fail(ctx, WL_ERROR_IO, "cannot write %s: %s", path, collect_errors(errors).c_str());
     }
     collect_errors(errors);
-    if (std::rename(tmp.c_str(), path) != 0) {
-        int e = errno;
-        std::remove(tmp.c_str());
-        return wl_fail(ctx, WL_ERROR_IO, "cannot write %s: rename from %s failed: %s", path,
-                       tmp.c_str(), std::strerror(e));
-    }
+    wl_io_error e;
+    if (wl_atomic_publish(tmp.c_str(), path, &e) != WL_OK) return wl_fail(ctx, e.code, "%s", e.message);
     return WL_OK;
 }

@@ -1,6 +1,6 @@
 /* Binary little-endian PLY output with vertex colours (8-bit sRGB or linear float): the mesh of a
  * vertex-mode precompute and relit vertex colours. Written to a temporary in the same folder and
- * renamed, so the file appears whole or not at all. Writing only; meshes are read by lib/scene/mesh.c. */
+ * published through lib/io/atomic_file.c, so the file appears whole or not at all. Writing only; meshes are read by lib/scene/mesh.c. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "core/wl_internal.h"
+#include "io/io.h"
 
 static unsigned char srgb8(float linear, float gain)
 {
@@ -63,11 +64,14 @@ wl_result wl_ply_write_colors(wl_context ctx, const char *path, size_t vertex_co
             return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
                            "wl_ply_write: triangle %zu names vertex %u of %zu", t / 3, indices[t],
                            vertex_count);
-    char tmp[4096];
-    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld", path, (long)getpid()) >= (int)sizeof tmp)
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "path too long: %s", path);
-    FILE *f = fopen(tmp, "wb");
-    if (!f) return wl_fail(ctx, WL_ERROR_IO, "cannot write %s", tmp);
+    wl_atomic_file af;
+    wl_io_error e;
+    if (wl_atomic_open(&af, path, &e) != WL_OK) return wl_fail(ctx, e.code, "%s", e.message);
+    FILE *f = wl_atomic_stream(&af, &e);
+    if (!f) {
+        wl_atomic_abort(&af);
+        return wl_fail(ctx, e.code, "%s", e.message);
+    }
     int ok = fprintf(f,
                      "ply\nformat binary_little_endian 1.0\ncomment written by wavelight %s\n"
                      "element vertex %zu\nproperty float x\nproperty float y\nproperty float z\n"
@@ -100,11 +104,10 @@ wl_result wl_ply_write_colors(wl_context ctx, const char *path, size_t vertex_co
         for (int k = 0; k < 3; k++) le32(face + 1 + 4 * k, indices[3 * t + k]);
         ok = fwrite(face, 1, sizeof face, f) == sizeof face;
     }
-    ok = fflush(f) == 0 && ok && fsync(fileno(f)) == 0;
-    if (fclose(f) != 0) ok = 0;
-    if (!ok || rename(tmp, path) != 0) {
-        remove(tmp);
+    if (!ok) {
+        wl_atomic_abort(&af);
         return wl_fail(ctx, WL_ERROR_IO, "cannot write %s", path);
     }
+    if (wl_atomic_commit(&af, &e) != WL_OK) return wl_fail(ctx, e.code, "%s", e.message);
     return WL_OK;
 }

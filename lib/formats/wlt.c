@@ -1,21 +1,16 @@
-/* The .wlt transport file (layout in docs/TRANSPORT.md): CRC-32 and half conversion, the append-only
- * journal with resume, the conversion of a journal into the tiled file, and the parser that
- * validates every byte the relight kernel trusts. No OpenCL and no context: it is fuzzed alone. */
+/* The .wlt transport file (docs/FORMATS.md, the tiled layout in docs/TRANSPORT.md): its records in
+ * the journal of lib/io/journal.c, the conversion of a journal into the tiled file in the
+ * container of lib/io/container.c, and the parser that validates every byte the relight kernel
+ * trusts. No OpenCL and no context: it is fuzzed alone. */
 #define _POSIX_C_SOURCE 200809L
 #include "io/bytes.h"
 #include "scene/scene.h"
 #include "formats/wlt.h"
 
-#include <errno.h>
-#include <fcntl.h>
 #include <math.h>
-#include <pthread.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #if !defined(__BYTE_ORDER__) || __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
 #error "the .wlt reader and writer assume a little-endian host (the file is little-endian)"
@@ -25,111 +20,43 @@
 #define JROW_BYTES 28      /* the same + u32 nnz, in the journal */
 #define PIXEL_BYTES 8
 #define TILE_BYTES 16
-#define JREC_BYTES 24
-#define HDR_CRC_AT (WL_WLT_HEADER_BYTES - 4)
-#define SEC_TABLE_AT 640
-#define HDR_FILM_AT 760     /* u32 film width, height (vertex mode) */
-#define HDR_CONSTANT_AT 768 /* f32 rgb[3], u32 flag */
-#define HDR_OFFSET_AT 784   /* f64 principal point offset x, y */
-#define HDR_RESERVED_AT 800 /* zero up to the CRC */
-_Static_assert(SEC_TABLE_AT + 24 * WL_WLT_SECTIONS == HDR_FILM_AT, "header layout");
+/* Byte offsets within the META section (docs/FORMATS.md); the rest of its 768 bytes is zero. */
+#define M_MODE 0
+#define M_N 4
+#define M_WIDTH 8
+#define M_HEIGHT 12
+#define M_TILE_ROWS 16
+#define M_TILES 20
+#define M_QUANT 24
+#define M_INDEX_BYTES 28
+#define M_THRESHOLD 32
+#define M_CHUNK_ROWS 36
+#define M_DIVISOR 40
+#define M_CONSTANT 44      /* u32 flag, then f32 rgb[3] at 48 */
+#define M_CONSTANT_RGB 48
+#define M_FILM 60          /* u32 film width, height (vertex mode) */
+#define M_PIXELS 72        /* u64 pixels, rows, nnz, columns, job hash */
+#define M_ROWS 80
+#define M_NNZ 88
+#define M_COLUMNS 96
+#define M_JOB 104
+#define M_CAMERA 112       /* f64 camera_to_world[16], fov_x, near, far, principal offset[2] */
+#define M_ENV_SCALE 280    /* f64 scale, envmap_to_world[16] */
+#define M_ENVMAP 416       /* char[256], NUL-terminated */
+#define M_RESERVED (M_ENVMAP + WL_WLT_PATH_MAX)
+_Static_assert(M_RESERVED <= WL_WLT_META_BYTES, "META layout");
 
-static const char MAGIC_FILE[4] = {'W', 'L', 'T', '1'};
-static const char MAGIC_JOURNAL[4] = {'W', 'L', 'T', 'J'};
-static const char MAGIC_RECORD[4] = {'W', 'L', 'J', 'C'};
+static const char JOURNAL_TAG[4] = {'W', 'L', 'T', ' '};
+static const char *const TAGS[WL_WLT_SECTIONS] = {"ROWS", "PIXL", "IMPO", "TILE", "BLKS"};
 
-wl_result wl_wlt_fail(wl_wlt_error *err, wl_result code, const char *fmt, ...)
-{
-    if (err) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err->message, sizeof err->message, fmt, ap);
-        va_end(ap);
-        err->code = code;
-    }
-    return code;
-}
-
-/* ---- CRC-32 (zlib polynomial), slicing by 8: the loader checks ~1 GB files ----------------- */
-
-static uint32_t crc_table[8][256];
-static pthread_once_t crc_once = PTHREAD_ONCE_INIT;
-
-static void crc_init(void)
-{
-    for (uint32_t i = 0; i < 256; i++) {
-        uint32_t c = i;
-        for (int k = 0; k < 8; k++) c = c & 1 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-        crc_table[0][i] = c;
-    }
-    for (uint32_t i = 0; i < 256; i++)
-        for (int t = 1; t < 8; t++)
-            crc_table[t][i] = (crc_table[t - 1][i] >> 8) ^ crc_table[0][crc_table[t - 1][i] & 0xff];
-}
-
-uint32_t wl_crc32(uint32_t crc, const void *data, size_t bytes)
-{
-    pthread_once(&crc_once, crc_init);
-    const uint8_t *p = data;
-    uint32_t c = ~crc;
-    while (bytes >= 8) {
-        uint32_t lo, hi;
-        memcpy(&lo, p, 4);
-        memcpy(&hi, p + 4, 4);
-        lo ^= c;
-        c = crc_table[7][lo & 0xff] ^ crc_table[6][(lo >> 8) & 0xff] ^
-            crc_table[5][(lo >> 16) & 0xff] ^ crc_table[4][lo >> 24] ^ crc_table[3][hi & 0xff] ^
-            crc_table[2][(hi >> 8) & 0xff] ^ crc_table[1][(hi >> 16) & 0xff] ^ crc_table[0][hi >> 24];
-        p += 8;
-        bytes -= 8;
-    }
-    while (bytes--) c = crc_table[0][(c ^ *p++) & 0xff] ^ (c >> 8);
-    return ~c;
-}
-
-/* ---- IEEE half ----------------------------------------------------------------------------- */
-
-uint16_t wl_half_from_float(float f)
-{
-    uint32_t x;
-    memcpy(&x, &f, 4);
-    uint16_t sign = (uint16_t)((x >> 16) & 0x8000u);
-    uint32_t ax = x & 0x7fffffffu;
-    if (ax > 0x7f800000u) return sign | 0x7e00u; /* NaN stays NaN */
-    if (ax >= 0x477ff000u) return sign | 0x7c00u; /* >= 65520 rounds to infinity */
-    uint32_t e = ax >> 23, mant = ax & 0x7fffffu;
-    if (e < 113) { /* below 2^-14: a half subnormal (or zero), unit 2^-24 */
-        if (e < 102) return sign;
-        mant |= 0x800000u;
-        uint32_t shift = 126 - e, q = mant >> shift, rem = mant & ((1u << shift) - 1),
-                 halfway = 1u << (shift - 1);
-        if (rem > halfway || (rem == halfway && (q & 1))) q++;
-        return sign | (uint16_t)q;
-    }
-    uint32_t q = ((e - 112) << 10) | (mant >> 13), rem = mant & 0x1fffu;
-    if (rem > 0x1000u || (rem == 0x1000u && (q & 1))) q++;
-    return sign | (uint16_t)q;
-}
-
-float wl_half_to_float(uint16_t h)
-{
-    uint32_t sign = (uint32_t)(h & 0x8000u) << 16, e = (h >> 10) & 0x1f, m = h & 0x3ffu, x;
-    if (e == 0) {
-        float v = (float)m * (1.0f / 16777216.0f); /* exact: m < 2^10 */
-        return sign ? -v : v;
-    }
-    if (e == 31)
-        x = sign | 0x7f800000u | (m << 13);
-    else
-        x = sign | ((e + 112) << 23) | (m << 13);
-    float f;
-    memcpy(&f, &x, 4);
-    return f;
-}
+static const wl_container_spec SPEC = {
+    .magic = WL_WLT_MAGIC, .version = WL_WLT_VERSION, .align = WL_WLT_ALIGN,
+    .what = "a wavelight transport file", .old_magic = "WLT1",
+    .hint = "precompute the scene again"};
 
 uint32_t wl_wlt_index_bytes(unsigned n) { return 6ull * n * n <= 65536ull ? 2u : 4u; }
 
-static uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
+#define align_up wl_align_up
 
 void wl_wlt_block_parts(uint32_t columns, uint32_t index_bytes, uint64_t *desc_at,
                         uint64_t *payload_at)
@@ -190,128 +117,123 @@ const char *wl_wlt_section_name(unsigned s)
     return s < WL_WLT_SECTIONS ? names[s] : "unknown";
 }
 
-/* ---- Header serialisation ------------------------------------------------------------------ */
-
+/* ---- The META section ------------------------------------------------------------------------ */
 
 typedef struct layout {
     uint32_t tiles, index_bytes;
     uint64_t pixels, rows, nnz, columns;
-    uint64_t off[WL_WLT_SECTIONS], bytes[WL_WLT_SECTIONS];
-    uint32_t crc[WL_WLT_SECTIONS];
 } layout;
 
-/* The 1024-byte header; the journal's is the same with its own magic and zero counts. */
-static void header_encode(uint8_t *b, const char magic[4], const wl_wlt_meta *m, const layout *l)
+/* META: the job's parameters and the file's counts; the journal's job is the same with zero
+ * counts, so a resumed job must match it byte for byte. */
+static void meta_encode(uint8_t *b, const wl_wlt_meta *m, const layout *l)
 {
-    memset(b, 0, WL_WLT_HEADER_BYTES);
-    memcpy(b, magic, 4);
-    wl_put32(b, 4, WL_WLT_VERSION);
-    wl_put32(b, 8, WL_WLT_HEADER_BYTES);
-    wl_put32(b, 12, m->mode);
-    wl_put32(b, 16, m->n);
-    wl_put32(b, 20, m->width);
-    wl_put32(b, 24, m->height);
-    wl_put32(b, 28, m->tile_rows);
-    wl_put32(b, 32, l->tiles);
-    wl_put32(b, 36, WL_WLT_QUANT_HALF);
-    wl_put32(b, 40, wl_wlt_index_bytes(m->n));
-    wl_putf(b, 44, m->threshold);
-    wl_put64(b, 48, l->pixels);
-    wl_put64(b, 56, l->rows);
-    wl_put64(b, 64, l->nnz);
-    wl_put64(b, 72, l->columns);
-    wl_put64(b, 80, m->job_hash);
-    wl_put32(b, 88, m->chunk_rows);
-    wl_put32(b, 92, m->dense_divisor);
-    for (int i = 0; i < 16; i++) wl_putd(b, 96 + 8 * i, m->camera_to_world[i]);
-    wl_putd(b, 224, m->fov_x);
-    wl_putd(b, 232, m->near_clip);
-    wl_putd(b, 240, m->far_clip);
-    wl_putd(b, 248, m->envmap_scale);
-    for (int i = 0; i < 16; i++) wl_putd(b, 256 + 8 * i, m->envmap_to_world[i]);
-    memcpy(b + 384, m->envmap, strnlen(m->envmap, WL_WLT_PATH_MAX - 1));
-    wl_put32(b, HDR_FILM_AT, m->film_width);
-    wl_put32(b, HDR_FILM_AT + 4, m->film_height);
-    for (int c = 0; c < 3; c++) wl_putf(b, HDR_CONSTANT_AT + 4 * c, m->constant_rgb[c]);
-    wl_put32(b, HDR_CONSTANT_AT + 12, m->constant);
-    wl_putd(b, HDR_OFFSET_AT, m->principal_offset[0]);
-    wl_putd(b, HDR_OFFSET_AT + 8, m->principal_offset[1]);
-    for (unsigned s = 0; s < WL_WLT_SECTIONS; s++) {
-        wl_put64(b, SEC_TABLE_AT + 24 * s, l->off[s]);
-        wl_put64(b, SEC_TABLE_AT + 24 * s + 8, l->bytes[s]);
-        wl_put32(b, SEC_TABLE_AT + 24 * s + 16, l->crc[s]);
-    }
-    wl_put32(b, HDR_CRC_AT, wl_crc32(0, b, HDR_CRC_AT));
+    memset(b, 0, WL_WLT_META_BYTES);
+    wl_put32(b, M_MODE, m->mode);
+    wl_put32(b, M_N, m->n);
+    wl_put32(b, M_WIDTH, m->width);
+    wl_put32(b, M_HEIGHT, m->height);
+    wl_put32(b, M_TILE_ROWS, m->tile_rows);
+    wl_put32(b, M_TILES, l->tiles);
+    wl_put32(b, M_QUANT, WL_WLT_QUANT_HALF);
+    wl_put32(b, M_INDEX_BYTES, wl_wlt_index_bytes(m->n));
+    wl_putf(b, M_THRESHOLD, m->threshold);
+    wl_put32(b, M_CHUNK_ROWS, m->chunk_rows);
+    wl_put32(b, M_DIVISOR, m->dense_divisor);
+    wl_put32(b, M_CONSTANT, m->constant);
+    for (int c = 0; c < 3; c++) wl_putf(b, M_CONSTANT_RGB + 4 * c, m->constant_rgb[c]);
+    wl_put32(b, M_FILM, m->film_width);
+    wl_put32(b, M_FILM + 4, m->film_height);
+    wl_put64(b, M_PIXELS, l->pixels);
+    wl_put64(b, M_ROWS, l->rows);
+    wl_put64(b, M_NNZ, l->nnz);
+    wl_put64(b, M_COLUMNS, l->columns);
+    wl_put64(b, M_JOB, m->job_hash);
+    for (int i = 0; i < 16; i++) wl_putd(b, M_CAMERA + 8 * i, m->camera_to_world[i]);
+    wl_putd(b, M_CAMERA + 128, m->fov_x);
+    wl_putd(b, M_CAMERA + 136, m->near_clip);
+    wl_putd(b, M_CAMERA + 144, m->far_clip);
+    wl_putd(b, M_CAMERA + 152, m->principal_offset[0]);
+    wl_putd(b, M_CAMERA + 160, m->principal_offset[1]);
+    wl_putd(b, M_ENV_SCALE, m->envmap_scale);
+    for (int i = 0; i < 16; i++) wl_putd(b, M_ENV_SCALE + 8 + 8 * i, m->envmap_to_world[i]);
+    memcpy(b + M_ENVMAP, m->envmap, strnlen(m->envmap, WL_WLT_PATH_MAX - 1));
 }
 
-static void header_decode_meta(const uint8_t *b, wl_wlt_meta *m)
+static void meta_decode(const uint8_t *b, wl_wlt_meta *m, layout *l)
 {
     memset(m, 0, sizeof *m);
-    m->mode = wl_get32(b, 12);
-    m->n = wl_get32(b, 16);
-    m->width = wl_get32(b, 20);
-    m->height = wl_get32(b, 24);
-    m->tile_rows = wl_get32(b, 28);
-    m->threshold = wl_getf(b, 44);
-    m->job_hash = wl_get64(b, 80);
-    m->chunk_rows = wl_get32(b, 88);
-    m->dense_divisor = wl_get32(b, 92);
-    for (int i = 0; i < 16; i++) m->camera_to_world[i] = wl_getd(b, 96 + 8 * i);
-    m->fov_x = wl_getd(b, 224);
-    m->near_clip = wl_getd(b, 232);
-    m->far_clip = wl_getd(b, 240);
-    m->envmap_scale = wl_getd(b, 248);
-    for (int i = 0; i < 16; i++) m->envmap_to_world[i] = wl_getd(b, 256 + 8 * i);
-    memcpy(m->envmap, b + 384, WL_WLT_PATH_MAX);
+    m->mode = wl_get32(b, M_MODE);
+    m->n = wl_get32(b, M_N);
+    m->width = wl_get32(b, M_WIDTH);
+    m->height = wl_get32(b, M_HEIGHT);
+    m->tile_rows = wl_get32(b, M_TILE_ROWS);
+    m->threshold = wl_getf(b, M_THRESHOLD);
+    m->chunk_rows = wl_get32(b, M_CHUNK_ROWS);
+    m->dense_divisor = wl_get32(b, M_DIVISOR);
+    m->constant = wl_get32(b, M_CONSTANT);
+    for (int c = 0; c < 3; c++) m->constant_rgb[c] = wl_getf(b, M_CONSTANT_RGB + 4 * c);
+    m->film_width = wl_get32(b, M_FILM);
+    m->film_height = wl_get32(b, M_FILM + 4);
+    m->job_hash = wl_get64(b, M_JOB);
+    for (int i = 0; i < 16; i++) m->camera_to_world[i] = wl_getd(b, M_CAMERA + 8 * i);
+    m->fov_x = wl_getd(b, M_CAMERA + 128);
+    m->near_clip = wl_getd(b, M_CAMERA + 136);
+    m->far_clip = wl_getd(b, M_CAMERA + 144);
+    m->principal_offset[0] = wl_getd(b, M_CAMERA + 152);
+    m->principal_offset[1] = wl_getd(b, M_CAMERA + 160);
+    m->envmap_scale = wl_getd(b, M_ENV_SCALE);
+    for (int i = 0; i < 16; i++) m->envmap_to_world[i] = wl_getd(b, M_ENV_SCALE + 8 + 8 * i);
+    memcpy(m->envmap, b + M_ENVMAP, WL_WLT_PATH_MAX);
     m->envmap[WL_WLT_PATH_MAX - 1] = 0;
-    m->film_width = wl_get32(b, HDR_FILM_AT);
-    m->film_height = wl_get32(b, HDR_FILM_AT + 4);
-    for (int c = 0; c < 3; c++) m->constant_rgb[c] = wl_getf(b, HDR_CONSTANT_AT + 4 * c);
-    m->constant = wl_get32(b, HDR_CONSTANT_AT + 12);
-    m->principal_offset[0] = wl_getd(b, HDR_OFFSET_AT);
-    m->principal_offset[1] = wl_getd(b, HDR_OFFSET_AT + 8);
+    l->tiles = wl_get32(b, M_TILES);
+    l->index_bytes = wl_get32(b, M_INDEX_BYTES);
+    l->pixels = wl_get64(b, M_PIXELS);
+    l->rows = wl_get64(b, M_ROWS);
+    l->nnz = wl_get64(b, M_NNZ);
+    l->columns = wl_get64(b, M_COLUMNS);
 }
 
 static uint64_t meta_pixels(const wl_wlt_meta *m) { return (uint64_t)m->width * m->height; }
 
-static wl_result check_meta(const wl_wlt_meta *m, wl_wlt_error *err)
+static wl_result check_meta(const wl_wlt_meta *m, wl_io_error *err)
 {
     if (m->mode != WL_TRANSPORT_IMAGE && m->mode != WL_TRANSPORT_VERTEX)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "mode %u is neither image (0) nor vertex (1)", m->mode);
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "mode %u is neither image (0) nor vertex (1)", m->mode);
     if (m->n < 1 || m->n > WL_CUBE_MAX || (m->n & (m->n - 1)))
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "cube size %u is not a power of two in [1, %u]", m->n,
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "cube size %u is not a power of two in [1, %u]", m->n,
                     WL_CUBE_MAX);
     if (m->width < 1 || m->height < 1 || meta_pixels(m) > UINT32_MAX)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "size %u x %u is empty or has more than 2^32 pixels",
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "size %u x %u is empty or has more than 2^32 pixels",
                     m->width, m->height);
     if (m->mode == WL_TRANSPORT_VERTEX && m->height != 1)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "vertex mode needs height 1, not %u", m->height);
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "vertex mode needs height 1, not %u", m->height);
     if (m->tile_rows < 1 || m->tile_rows > WL_WLT_MAX_TILE_ROWS)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tile rows %u is not in [1, %u]", m->tile_rows,
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "tile rows %u is not in [1, %u]", m->tile_rows,
                     WL_WLT_MAX_TILE_ROWS);
     if (m->chunk_rows < 1)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "chunk rows is 0");
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "chunk rows is 0");
     if (m->dense_divisor < 1 || m->dense_divisor > WL_WLT_MAX_DENSE_DIVISOR)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "dense divisor %u is not in [1, %d]", m->dense_divisor,
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "dense divisor %u is not in [1, %d]", m->dense_divisor,
                     WL_WLT_MAX_DENSE_DIVISOR);
     if (!(m->threshold >= 0.0f && m->threshold < 1.0f))
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "threshold %g is not in [0, 1)", (double)m->threshold);
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "threshold %g is not in [0, 1)", (double)m->threshold);
     if (m->mode == WL_TRANSPORT_IMAGE && (m->film_width || m->film_height))
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "image mode with a film size %u x %u (must be 0)",
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "image mode with a film size %u x %u (must be 0)",
                     m->film_width, m->film_height);
     if ((m->film_width == 0) != (m->film_height == 0) ||
         (uint64_t)m->film_width * m->film_height > UINT32_MAX)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "film size %u x %u is half empty or over 2^32 pixels",
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "film size %u x %u is half empty or over 2^32 pixels",
                     m->film_width, m->film_height);
     if (m->constant > 1)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "constant-environment flag %u is neither 0 nor 1",
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "constant-environment flag %u is neither 0 nor 1",
                     m->constant);
     for (int c = 0; c < 3; c++) {
         float v = m->constant_rgb[c];
         uint32_t bits;
         memcpy(&bits, &v, 4);
         if (m->constant ? !(v >= 0.0f && v <= 3.4028234663852886e38f) : bits != 0)
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "constant radiance %g is %s", (double)v,
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "constant radiance %g is %s", (double)v,
                         m->constant ? "negative or not finite" : "set without its flag");
     }
     /* The camera: all zero where none was recorded (files that tools and tests write), else one
@@ -331,14 +253,14 @@ static wl_result check_meta(const wl_wlt_meta *m, wl_wlt_error *err)
         c.height = vertex_film ? (m->film_height ? m->film_height : 1) : m->height;
         char why[256];
         const char *bad = wl_camera_problem(&c, why, sizeof why);
-        if (bad) return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "camera: %s", bad);
+        if (bad) return wl_io_fail(err, WL_ERROR_BAD_DATA, "camera: %s", bad);
     }
     if (!(m->envmap_scale >= 0 && m->envmap_scale <= 3.4028234663852886e38))
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "environment scale %g is negative or not finite",
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "environment scale %g is negative or not finite",
                     m->envmap_scale);
     for (int i = 0; i < 16; i++)
         if (!isfinite(m->envmap_to_world[i]))
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "environment-to-world entry %d is not finite", i);
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "environment-to-world entry %d is not finite", i);
     return WL_OK;
 }
 
@@ -347,95 +269,83 @@ static wl_result check_meta(const wl_wlt_meta *m, wl_wlt_error *err)
 static int finite_nonneg(float v) { return v >= 0.0f && v <= 3.4028234663852886e38f; }
 static int half_finite(uint16_t h) { return (h & 0x7c00u) != 0x7c00u; }
 
-wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_error *err)
+/* The container and META alone (sections' CRCs only if check_crc): what wl_wlt_peek and
+ * wl_wlt_parse share. */
+static wl_result parse_frame(const uint8_t *data, size_t size, unsigned flags, wl_wlt_view *v,
+                             wl_container_view *cv, wl_io_error *err)
 {
     memset(v, 0, sizeof *v);
-    if (size < WL_WLT_HEADER_BYTES)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
-                    "file is %zu bytes, shorter than the %d-byte header (truncated?)", size,
-                    WL_WLT_HEADER_BYTES);
-    if (memcmp(data, MAGIC_JOURNAL, 4) == 0)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
-                    "is an unfinished precompute journal, not a transport file (resume the "
-                    "precompute to finish it)");
-    if (memcmp(data, MAGIC_FILE, 4) != 0)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "not a wavelight transport file (no WLT1 magic)");
-    v->version = wl_get32(data, 4);
-    if (v->version != WL_WLT_VERSION)
-        return wl_wlt_fail(err, WL_ERROR_UNSUPPORTED,
-                    "format version %u; this library reads version %d", v->version, WL_WLT_VERSION);
-    uint32_t crc = wl_get32(data, HDR_CRC_AT);
-    if (wl_crc32(0, data, HDR_CRC_AT) != crc)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "header checksum mismatch (corrupted header)");
-    if (wl_get32(data, 8) != WL_WLT_HEADER_BYTES)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "header size %u, expected %d", wl_get32(data, 8),
-                    WL_WLT_HEADER_BYTES);
-    header_decode_meta(data, &v->meta);
-    if (data[384 + WL_WLT_PATH_MAX - 1] != 0)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "envmap name is not NUL-terminated");
-    wl_result r = check_meta(&v->meta, err);
+    wl_result r = wl_container_parse(data, size, &SPEC, flags, cv, err);
+    if (r != WL_OK) return r;
+    v->version = cv->version;
+    const uint8_t *mb;
+    if ((r = wl_container_get(cv, "META", WL_WLT_META_BYTES, &mb, NULL, err)) != WL_OK) return r;
+    if (cv->count != 1 + WL_WLT_SECTIONS)
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "%u sections, expected %d", cv->count,
+                          1 + WL_WLT_SECTIONS);
+    if ((flags & WL_CONTAINER_CHECK_CRC) == 0 &&
+        wl_crc32(0, mb, WL_WLT_META_BYTES) != cv->section[0].crc)
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "section META: checksum mismatch (corrupted)");
+    layout l;
+    meta_decode(mb, &v->meta, &l);
+    if (mb[M_ENVMAP + WL_WLT_PATH_MAX - 1] != 0)
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "envmap name is not NUL-terminated");
+    for (size_t i = M_RESERVED; i < WL_WLT_META_BYTES; i++)
+        if (mb[i]) return wl_io_fail(err, WL_ERROR_BAD_DATA, "reserved META bytes are not zero");
+    if ((r = check_meta(&v->meta, err)) != WL_OK) return r;
+    v->tiles = l.tiles;
+    v->quantization = wl_get32(mb, M_QUANT);
+    v->index_bytes = l.index_bytes;
+    v->pixels = l.pixels;
+    v->rows = l.rows;
+    v->nnz = l.nnz;
+    v->columns = l.columns;
+    return WL_OK;
+}
+
+wl_result wl_wlt_peek(const uint8_t *data, size_t size, wl_wlt_view *v, wl_io_error *err)
+{
+    wl_container_view cv;
+    return parse_frame(data, size, 0, v, &cv, err);
+}
+
+wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_io_error *err)
+{
+    wl_container_view cv;
+    wl_result r = parse_frame(data, size, WL_CONTAINER_CHECK_CRC, v, &cv, err);
     if (r != WL_OK) return r;
     const wl_wlt_meta *m = &v->meta;
-    v->tiles = wl_get32(data, 32);
-    v->quantization = wl_get32(data, 36);
-    v->index_bytes = wl_get32(data, 40);
-    v->pixels = wl_get64(data, 48);
-    v->rows = wl_get64(data, 56);
-    v->nnz = wl_get64(data, 64);
-    v->columns = wl_get64(data, 72);
     const uint64_t N = 6ull * m->n * m->n;
     if (v->quantization != WL_WLT_QUANT_HALF)
-        return wl_wlt_fail(err, WL_ERROR_UNSUPPORTED, "quantization %u is unknown (1: half x row scale)",
+        return wl_io_fail(err, WL_ERROR_UNSUPPORTED, "quantization %u is unknown (1: half x row scale)",
                     v->quantization);
     if (v->index_bytes != wl_wlt_index_bytes(m->n))
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "index width %u bytes, expected %u for cube %u",
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "index width %u bytes, expected %u for cube %u",
                     v->index_bytes, wl_wlt_index_bytes(m->n), m->n);
     if (v->pixels != meta_pixels(m))
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "pixel count %llu is not %u x %u",
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "pixel count %llu is not %u x %u",
                     (unsigned long long)v->pixels, m->width, m->height);
     if (v->rows > UINT32_MAX)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "row count %llu exceeds 2^32 - 1",
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "row count %llu exceeds 2^32 - 1",
                     (unsigned long long)v->rows);
     if ((uint64_t)v->tiles != (v->rows + m->tile_rows - 1) / m->tile_rows)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tile count %u does not match %llu rows in tiles of %u",
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "tile count %u does not match %llu rows in tiles of %u",
                     v->tiles, (unsigned long long)v->rows, m->tile_rows);
-    for (size_t i = HDR_RESERVED_AT; i < HDR_CRC_AT; i++)
-        if (data[i]) return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "reserved header bytes are not zero");
 
     const uint64_t expect[WL_WLT_SECTIONS] = {v->rows * ROW_BYTES, v->pixels * PIXEL_BYTES, N * 4,
-                                              (uint64_t)v->tiles * TILE_BYTES, 0};
-    uint64_t end = WL_WLT_HEADER_BYTES;
+                                              (uint64_t)v->tiles * TILE_BYTES,
+                                              WL_CONTAINER_OPEN_ENDED};
     const uint8_t **ptrs[WL_WLT_SECTIONS] = {&v->rows_data, &v->pixels_data, &v->importance_data,
                                              &v->tiles_data, &v->blocks_data};
     for (unsigned s = 0; s < WL_WLT_SECTIONS; s++) {
-        uint64_t off = wl_get64(data, SEC_TABLE_AT + 24 * s), bytes = wl_get64(data, SEC_TABLE_AT + 24 * s + 8);
-        const char *name = wl_wlt_section_name(s);
-        if (wl_get32(data, SEC_TABLE_AT + 24 * s + 20))
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "section %s: reserved field is not zero", name);
-        if (off % WL_WLT_ALIGN)
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "section %s: offset %llu is not %d-byte aligned",
-                        name, (unsigned long long)off, WL_WLT_ALIGN);
-        if (off < end)
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "section %s: offset %llu overlaps what precedes it",
-                        name, (unsigned long long)off);
-        if (off > size || bytes > size - off)
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
-                        "section %s: bytes %llu..%llu lie past the end of the %zu-byte file "
-                        "(truncated?)", name, (unsigned long long)off,
-                        (unsigned long long)(off + bytes), size);
-        if (s != WL_WLT_SEC_BLOCKS && bytes != expect[s])
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "section %s: %llu bytes, expected %llu", name,
-                        (unsigned long long)bytes, (unsigned long long)expect[s]);
-        if (wl_crc32(0, data + off, (size_t)bytes) != wl_get32(data, SEC_TABLE_AT + 24 * s + 16))
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "section %s: checksum mismatch (corrupted)", name);
-        v->sec_offset[s] = off;
-        v->sec_bytes[s] = bytes;
-        *ptrs[s] = data + off;
-        end = off + bytes;
+        /* in the order of the table, after META */
+        if (memcmp(cv.section[1 + s].tag, TAGS[s], 4))
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "section %u is %s, expected %s", 1 + s,
+                              cv.section[1 + s].tag, TAGS[s]);
+        if ((r = wl_container_get(&cv, TAGS[s], expect[s], ptrs[s], &v->sec_bytes[s], err)) != WL_OK)
+            return r;
+        v->sec_offset[s] = cv.section[1 + s].offset;
     }
-    if (end != size)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "%llu bytes follow the last section",
-                    (unsigned long long)(size - end));
 
     /* Rows: their pixel, and factors the resolve multiplies by. */
     for (uint64_t i = 0; i < v->rows; i++) {
@@ -444,16 +354,16 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
         float a0 = wl_getf(p, 4), a1 = wl_getf(p, 8), a2 = wl_getf(p, 12), cov = wl_getf(p, 16),
               sc = wl_getf(p, 20);
         if (pix >= v->pixels)
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "row %llu: pixel %u is out of range (%llu pixels)",
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "row %llu: pixel %u is out of range (%llu pixels)",
                         (unsigned long long)i, pix, (unsigned long long)v->pixels);
         if (!finite_nonneg(a0) || !finite_nonneg(a1) || !finite_nonneg(a2))
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "row %llu: albedo is negative or not finite",
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "row %llu: albedo is negative or not finite",
                         (unsigned long long)i);
         if (!(cov >= 0.0f && cov <= 1.0f))
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "row %llu: coverage %g is not in [0, 1]",
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "row %llu: coverage %g is not in [0, 1]",
                         (unsigned long long)i, (double)cov);
         if (!finite_nonneg(sc))
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "row %llu: scale is negative or not finite",
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "row %llu: scale is negative or not finite",
                         (unsigned long long)i);
     }
     /* Pixels: each range holds only that pixel's rows and the ranges cover every row, so they
@@ -463,23 +373,23 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
         uint32_t first = wl_get32(v->pixels_data, PIXEL_BYTES * p),
                  count = wl_get32(v->pixels_data, PIXEL_BYTES * p + 4);
         if (count == 0 && first != 0)
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "pixel %llu: no rows but first row %u",
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "pixel %llu: no rows but first row %u",
                         (unsigned long long)p, first);
         if ((uint64_t)first + count > v->rows)
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "pixel %llu: rows %u..%llu are out of range",
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "pixel %llu: rows %u..%llu are out of range",
                         (unsigned long long)p, first, (unsigned long long)first + count);
         for (uint32_t r2 = first; r2 < first + count; r2++)
             if (wl_get32(v->rows_data, ROW_BYTES * (uint64_t)r2) != p)
-                return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "pixel %llu: its row %u belongs to pixel %u",
+                return wl_io_fail(err, WL_ERROR_BAD_DATA, "pixel %llu: its row %u belongs to pixel %u",
                             (unsigned long long)p, r2, wl_get32(v->rows_data, ROW_BYTES * (uint64_t)r2));
         covered += count;
     }
     if (covered != v->rows)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "pixel ranges cover %llu rows of %llu",
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "pixel ranges cover %llu rows of %llu",
                     (unsigned long long)covered, (unsigned long long)v->rows);
     for (uint64_t i = 0; i < N; i++)
         if (!finite_nonneg(wl_getf(v->importance_data, 4 * i)))
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "importance %llu is negative or not finite",
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "importance %llu is negative or not finite",
                         (unsigned long long)i);
 
     /* Tiles: contiguous blocks in order. Each column is a dense slab or sparse packed entries,
@@ -495,15 +405,15 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
                                                                : v->rows - (uint64_t)t * m->tile_rows);
         const uint32_t slab_words = wl_wlt_slab_halves(nrows) / 2;
         if (off != at)
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tile %u: block at %llu, expected %llu", t,
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "tile %u: block at %llu, expected %llu", t,
                         (unsigned long long)off, (unsigned long long)at);
         if (nc > N || (uint64_t)nw > (uint64_t)nc * (nrows > slab_words ? nrows : slab_words) ||
             (nw == 0) != (nc == 0))
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+            return wl_io_fail(err, WL_ERROR_BAD_DATA,
                         "tile %u: %u columns and %u payload words are impossible", t, nc, nw);
         uint64_t bytes = wl_wlt_block_bytes(nc, nw, v->index_bytes);
         if (bytes > v->sec_bytes[WL_WLT_SEC_BLOCKS] - at)
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tile %u: block runs past the blocks section", t);
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "tile %u: block runs past the blocks section", t);
         const uint8_t *b = v->blocks_data + off;
         uint64_t desc_at, payload_at;
         wl_wlt_block_parts(nc, v->index_bytes, &desc_at, &payload_at);
@@ -515,17 +425,17 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
             uint32_t word = wl_get32(b, desc_at + 4 * (uint64_t)c), cend = word & ~WL_WLT_DENSE_FLAG;
             int dense = (word & WL_WLT_DENSE_FLAG) != 0;
             if (col >= N || (c > 0 && col <= prev_col))
-                return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                return wl_io_fail(err, WL_ERROR_BAD_DATA,
                             "tile %u: column %u (index %u) is out of range or not ascending", t, c,
                             col);
             if (cend <= prev_end || cend > nw)
-                return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                return wl_io_fail(err, WL_ERROR_BAD_DATA,
                             "tile %u: column %u ends at word %u (not monotonic or past %u)", t, c,
                             cend, nw);
             uint32_t count = 0;
             if (dense) {
                 if (cend - prev_end != slab_words)
-                    return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                    return wl_io_fail(err, WL_ERROR_BAD_DATA,
                                 "tile %u: column %u is flagged dense but its slab is %u words, not "
                                 "%u", t, col, cend - prev_end, slab_words);
                 const uint8_t *slab = pl + 4 * (uint64_t)prev_end;
@@ -534,21 +444,21 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
                     memcpy(&h, slab + 2 * (size_t)r2, 2);
                     if (h == 0) continue;
                     if (r2 >= nrows)
-                        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                        return wl_io_fail(err, WL_ERROR_BAD_DATA,
                                     "tile %u: column %u has a value in padding row %u", t, col, r2);
                     if (!half_finite(h) || h == 0x8000u)
-                        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                        return wl_io_fail(err, WL_ERROR_BAD_DATA,
                                     "tile %u: column %u holds a non-finite value or -0", t, col);
                     count++;
                 }
                 if ((uint64_t)count * D <= nrows)
-                    return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                    return wl_io_fail(err, WL_ERROR_BAD_DATA,
                                 "tile %u: column %u is flagged dense with %u of %u rows (divisor "
                                 "%u: it must be sparse)", t, col, count, nrows, D);
             } else {
                 count = cend - prev_end;
                 if ((uint64_t)count * D > nrows)
-                    return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                    return wl_io_fail(err, WL_ERROR_BAD_DATA,
                                 "tile %u: column %u is flagged sparse with %u of %u rows (divisor "
                                 "%u: it must be dense)", t, col, count, nrows, D);
                 int prev_row = -1;
@@ -557,12 +467,12 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
                     uint32_t row = w >> 16;
                     uint16_t h = (uint16_t)(w & 0xffffu);
                     if (row >= nrows || (int)row <= prev_row)
-                        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                        return wl_io_fail(err, WL_ERROR_BAD_DATA,
                                     "tile %u: column %u has row %u out of range or repeated", t,
                                     col, row);
                     prev_row = (int)row;
                     if (!half_finite(h) || (h & 0x7fffu) == 0)
-                        return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
+                        return wl_io_fail(err, WL_ERROR_BAD_DATA,
                                     "tile %u: column %u holds a non-finite or zero value", t, col);
                 }
             }
@@ -571,18 +481,18 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
             prev_end = cend;
         }
         if (prev_end != nw)
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tile %u: columns hold %u payload words, not %u", t,
+            return wl_io_fail(err, WL_ERROR_BAD_DATA, "tile %u: columns hold %u payload words, not %u", t,
                         prev_end, nw);
         for (uint64_t i = payload_at + 4ull * nw; i < bytes; i++)
-            if (b[i]) return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tile %u: padding is not zero", t);
+            if (b[i]) return wl_io_fail(err, WL_ERROR_BAD_DATA, "tile %u: padding is not zero", t);
         at += bytes;
         cols += nc;
     }
     if (at != v->sec_bytes[WL_WLT_SEC_BLOCKS])
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "blocks section is %llu bytes but the tiles use %llu",
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "blocks section is %llu bytes but the tiles use %llu",
                     (unsigned long long)v->sec_bytes[WL_WLT_SEC_BLOCKS], (unsigned long long)at);
     if (nnz != v->nnz || cols != v->columns)
-        return wl_wlt_fail(err, WL_ERROR_BAD_DATA, "tiles hold %llu entries in %llu columns; the header "
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "tiles hold %llu entries in %llu columns; the header "
                     "says %llu in %llu", (unsigned long long)nnz, (unsigned long long)cols,
                     (unsigned long long)v->nnz, (unsigned long long)v->columns);
     return WL_OK;
@@ -590,10 +500,13 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_
 
 /* ---- Journal ------------------------------------------------------------------------------- */
 
+/* A record's payload (lib/io/journal.c frames it; its count is the chunk's rows): per row
+ * JROW_BYTES (u32 pixel, f32 albedo[3], f32 coverage, f32 scale, u32 nnz), the rows' indices (u32)
+ * and values (half), padding to 8, and the chunk's 6 n^2 importance sums (f64). */
 struct wl_wlt_journal {
     wl_wlt_meta meta;
-    char *path, *jpath;
-    FILE *f;
+    char *path;
+    wl_journal *jr;
     uint64_t N, pixels;
     size_t rows, records, nnz;
     int closed_short;   /* a chunk shorter than chunk_rows ended the job */
@@ -601,38 +514,18 @@ struct wl_wlt_journal {
     int64_t last_pixel;
 };
 
-static char *str_concat(const char *a, const char *b)
-{
-    size_t la = strlen(a), lb = strlen(b);
-    char *s = malloc(la + lb + 1);
-    if (!s) return NULL;
-    memcpy(s, a, la);
-    memcpy(s + la, b, lb + 1);
-    return s;
-}
-
 size_t wl_wlt_journal_rows(const wl_wlt_journal *j) { return j ? j->rows : 0; }
 
-static void journal_free(wl_wlt_journal *j)
+static void journal_free(wl_wlt_journal *j, int remove_file)
 {
     if (!j) return;
-    if (j->f) fclose(j->f);
+    wl_journal_close(j->jr, remove_file);
     free(j->path);
-    free(j->jpath);
     free(j->seen);
     free(j);
 }
 
-void wl_wlt_journal_abort(wl_wlt_journal *j)
-{
-    if (j && j->f) fflush(j->f);
-    journal_free(j);
-}
-
-static wl_result io_fail(wl_wlt_error *err, const char *what, const char *path)
-{
-    return wl_wlt_fail(err, WL_ERROR_IO, "%s %s: %s", what, path, strerror(errno));
-}
+void wl_wlt_journal_abort(wl_wlt_journal *j) { journal_free(j, 0); }
 
 static size_t payload_bytes(size_t rows, uint64_t nnz, uint64_t N)
 {
@@ -640,11 +533,11 @@ static size_t payload_bytes(size_t rows, uint64_t nnz, uint64_t N)
 }
 
 /* Rows of a pixel must be consecutive so the file can map a pixel to one row range. */
-static wl_result note_pixel(wl_wlt_journal *j, uint32_t pix, wl_wlt_error *err)
+static wl_result note_pixel(wl_wlt_journal *j, uint32_t pix, wl_io_error *err)
 {
     if ((int64_t)pix == j->last_pixel) return WL_OK;
     if (j->seen[pix >> 3] & (1u << (pix & 7)))
-        return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT,
+        return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT,
                     "rows of pixel %u are not consecutive (it reappears after pixel %lld)", pix,
                     (long long)j->last_pixel);
     j->seen[pix >> 3] |= (uint8_t)(1u << (pix & 7));
@@ -652,30 +545,30 @@ static wl_result note_pixel(wl_wlt_journal *j, uint32_t pix, wl_wlt_error *err)
     return WL_OK;
 }
 
-static wl_result check_chunk(const wl_wlt_journal *j, const wl_wlt_chunk *c, wl_wlt_error *err)
+static wl_result check_chunk(const wl_wlt_journal *j, const wl_wlt_chunk *c, wl_io_error *err)
 {
     const uint32_t *idx = c->index;
     const uint16_t *val = c->value;
     for (size_t r = 0; r < c->rows; r++) {
         const wl_wlt_row_info *in = &c->info[r];
         if (in->pixel >= j->pixels)
-            return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT, "row %zu: pixel %u out of range (%llu)",
+            return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT, "row %zu: pixel %u out of range (%llu)",
                         j->rows + r, in->pixel, (unsigned long long)j->pixels);
         if (!finite_nonneg(in->albedo[0]) || !finite_nonneg(in->albedo[1]) ||
             !finite_nonneg(in->albedo[2]) || !(in->coverage >= 0.0f && in->coverage <= 1.0f) ||
             !finite_nonneg(c->scale[r]))
-            return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT,
+            return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT,
                         "row %zu: albedo, coverage or scale out of range", j->rows + r);
         if (c->nnz[r] > j->N)
-            return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT, "row %zu: %u coefficients of %llu",
+            return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT, "row %zu: %u coefficients of %llu",
                         j->rows + r, c->nnz[r], (unsigned long long)j->N);
         for (uint32_t e = 0; e < c->nnz[r]; e++) {
             if (idx[e] >= j->N || (e && idx[e] <= idx[e - 1]))
-                return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT,
+                return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT,
                             "row %zu: coefficient indices out of range or not ascending",
                             j->rows + r);
             if (!half_finite(val[e]))
-                return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT, "row %zu: non-finite value",
+                return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT, "row %zu: non-finite value",
                             j->rows + r);
         }
         idx += c->nnz[r];
@@ -683,56 +576,18 @@ static wl_result check_chunk(const wl_wlt_journal *j, const wl_wlt_chunk *c, wl_
     }
     for (uint64_t i = 0; i < j->N; i++)
         if (!(c->importance[i] >= 0.0 && isfinite(c->importance[i])))
-            return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT, "importance %llu is negative or not finite",
+            return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT, "importance %llu is negative or not finite",
                         (unsigned long long)i);
     return WL_OK;
 }
 
-/* Reads one record; *payload grows as needed. Returns 1 for a record, 0 for a clean end, -1 for
- * a torn or corrupt tail. */
-static int read_record(FILE *f, uint64_t N, uint32_t chunk_rows, uint8_t **payload,
-                       size_t *cap, uint32_t *rows_out, size_t *bytes_out)
+/* A record's payload as a chunk (pointers into it: the arrays are aligned within the journal's
+ * malloc'd buffer). 0 if its size does not match its rows and entries: a record of another
+ * layout, treated as a torn tail. info, scale and nnz: rows entries each, the caller's. */
+static int record_chunk(uint64_t N, uint32_t rows, const uint8_t *payload, size_t bytes,
+                        wl_wlt_row_info *info, float *scale, uint32_t *nnz, wl_wlt_chunk *c)
 {
-    uint8_t h[JREC_BYTES];
-    size_t got = fread(h, 1, JREC_BYTES, f);
-    if (got == 0 && feof(f)) return 0;
-    if (got != JREC_BYTES || memcmp(h, MAGIC_RECORD, 4) || wl_crc32(0, h, 20) != wl_get32(h, 20))
-        return -1;
-    uint32_t rows = wl_get32(h, 4);
-    uint64_t bytes = wl_get64(h, 8);
-    if (rows == 0 || rows > chunk_rows || bytes < payload_bytes(rows, 0, N) ||
-        bytes > payload_bytes(rows, (uint64_t)rows * N, N))
-        return -1;
-    if (bytes > *cap) {
-        uint8_t *p = realloc(*payload, (size_t)bytes);
-        if (!p) return -1;
-        *payload = p;
-        *cap = (size_t)bytes;
-    }
-    if (fread(*payload, 1, (size_t)bytes, f) != bytes) return -1;
-    if (wl_crc32(0, *payload, (size_t)bytes) != wl_get32(h, 16)) return -1;
-    uint64_t nnz = 0;
-    for (uint32_t r = 0; r < rows; r++) nnz += wl_get32(*payload, JROW_BYTES * (size_t)r + 24);
-    if (payload_bytes(rows, nnz, N) != bytes) return -1;
-    *rows_out = rows;
-    *bytes_out = (size_t)bytes;
-    return 1;
-}
-
-/* A record read back on resume gets the checks journal_append gave its chunk when it was written
- * (the journal is a file like any other: it may have been cut, edited or come from elsewhere). */
-static wl_result check_record(const wl_wlt_journal *j, const uint8_t *payload, uint32_t rows,
-                              wl_wlt_error *err)
-{
-    wl_wlt_row_info *info = malloc(rows * sizeof *info);
-    float *scale = malloc(rows * sizeof *scale);
-    uint32_t *nnz = malloc(rows * sizeof *nnz);
-    if (!info || !scale || !nnz) {
-        free(info);
-        free(scale);
-        free(nnz);
-        return wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
-    }
+    if (bytes < payload_bytes(rows, 0, N)) return 0;
     uint64_t total = 0;
     for (uint32_t r = 0; r < rows; r++) {
         const uint8_t *q = payload + JROW_BYTES * (size_t)r;
@@ -743,21 +598,61 @@ static wl_result check_record(const wl_wlt_journal *j, const uint8_t *payload, u
         nnz[r] = wl_get32(q, 24);
         total += nnz[r];
     }
-    /* read_record checked the sizes; the arrays are aligned within the malloc'd payload. */
+    if (total > (uint64_t)rows * N || payload_bytes(rows, total, N) != bytes) return 0;
     const uint8_t *idx = payload + JROW_BYTES * (size_t)rows;
-    wl_wlt_chunk c = {rows, info, scale, nnz, (const uint32_t *)(const void *)idx,
-                      (const uint16_t *)(const void *)(idx + 4 * total),
-                      (const double *)(const void *)(payload + align_up(JROW_BYTES * (size_t)rows +
-                                                                         6 * total, 8))};
-    wl_result r = check_chunk(j, &c, err);
+    wl_wlt_chunk ch = {rows, info, scale, nnz, (const uint32_t *)(const void *)idx,
+                       (const uint16_t *)(const void *)(idx + 4 * total),
+                       (const double *)(const void *)(payload + align_up(JROW_BYTES * (size_t)rows +
+                                                                          6 * total, 8))};
+    *c = ch;
+    return 1;
+}
+
+/* A record read back on resume gets the checks journal_append gave its chunk when it was written
+ * (the journal is a file like any other: it may have been cut, edited or come from elsewhere). */
+static wl_journal_verdict check_record(void *user, uint32_t rows, const uint8_t *payload,
+                                       size_t bytes, wl_io_error *err)
+{
+    wl_wlt_journal *j = user;
+    if (rows == 0 || rows > j->meta.chunk_rows) return WL_JOURNAL_STOP;
+    if (j->closed_short) {
+        wl_io_fail(err, WL_ERROR_BAD_DATA, "a record follows the short last one");
+        return WL_JOURNAL_REFUSE;
+    }
+    wl_wlt_row_info *info = malloc(rows * sizeof *info);
+    float *scale = malloc(rows * sizeof *scale);
+    uint32_t *nnz = malloc(rows * sizeof *nnz);
+    wl_journal_verdict v = WL_JOURNAL_KEEP;
+    wl_wlt_chunk c;
+    if (!info || !scale || !nnz) {
+        wl_io_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+        v = WL_JOURNAL_REFUSE;
+    } else if (!record_chunk(j->N, rows, payload, bytes, info, scale, nnz, &c)) {
+        v = WL_JOURNAL_STOP;
+    } else if (check_chunk(j, &c, err) != WL_OK) {
+        v = WL_JOURNAL_REFUSE;
+    } else {
+        for (uint32_t i = 0; i < rows && v == WL_JOURNAL_KEEP; i++)
+            if (note_pixel(j, info[i].pixel, NULL) != WL_OK) {
+                wl_io_fail(err, WL_ERROR_BAD_DATA, "a pixel's rows are not consecutive");
+                v = WL_JOURNAL_REFUSE;
+            } else {
+                j->nnz += nnz[i];
+            }
+    }
+    if (v == WL_JOURNAL_KEEP) {
+        if (rows < j->meta.chunk_rows) j->closed_short = 1;
+        j->rows += rows;
+        j->records++;
+    }
     free(info);
     free(scale);
     free(nnz);
-    return r;
+    return v;
 }
 
 wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int resume,
-                              wl_wlt_journal **out, size_t *rows_done, wl_wlt_error *err)
+                              wl_wlt_journal **out, size_t *rows_done, wl_io_error *err)
 {
     *out = NULL;
     if (rows_done) *rows_done = 0;
@@ -771,109 +666,59 @@ wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int 
         return WL_ERROR_INVALID_ARGUMENT;
     }
     wl_wlt_journal *j = calloc(1, sizeof *j);
-    if (!j) return wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+    if (!j) return wl_io_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     j->meta = meta;
     j->N = 6ull * meta.n * meta.n;
     j->pixels = meta_pixels(&meta);
     j->last_pixel = -1;
-    j->path = str_concat(path, "");
-    j->jpath = str_concat(path, ".partial");
+    size_t plen = strlen(path);
+    j->path = malloc(plen + 1);
     j->seen = calloc((size_t)(j->pixels + 7) / 8, 1);
-    if (!j->path || !j->jpath || !j->seen) {
-        journal_free(j);
-        return wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+    char *jpath = malloc(plen + 9);
+    if (!j->path || !j->seen || !jpath) {
+        free(jpath);
+        journal_free(j, 0);
+        return wl_io_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     }
-    uint8_t hdr[WL_WLT_HEADER_BYTES];
+    memcpy(j->path, path, plen + 1);
+    snprintf(jpath, plen + 9, "%s.partial", path);
+    uint8_t job[WL_WLT_META_BYTES];
     layout empty;
     memset(&empty, 0, sizeof empty);
-    header_encode(hdr, MAGIC_JOURNAL, &meta, &empty);
-
-    if (resume && (j->f = fopen(j->jpath, "r+b"))) {
-        uint8_t old[WL_WLT_HEADER_BYTES];
-        if (fread(old, 1, sizeof old, j->f) != sizeof old || memcmp(old, hdr, sizeof hdr)) {
-            journal_free(j);
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
-                        "journal %s.partial belongs to another job (its header differs); remove "
-                        "it or start without resume", path);
-        }
-        uint8_t *payload = NULL;
-        size_t cap = 0, bytes = 0;
-        uint32_t rows = 0;
-        long good = WL_WLT_HEADER_BYTES;
-        int rc;
-        while ((rc = read_record(j->f, j->N, meta.chunk_rows, &payload, &cap, &rows, &bytes)) == 1) {
-            if (j->closed_short) {
-                snprintf(err->message, sizeof err->message, "a record follows the short last one");
-                rc = -2;
-                break;
-            }
-            if (check_record(j, payload, rows, err) != WL_OK) {
-                rc = -2;
-                break;
-            }
-            for (uint32_t i = 0; i < rows; i++) {
-                uint32_t pix = wl_get32(payload, JROW_BYTES * (size_t)i);
-                if (pix >= j->pixels || note_pixel(j, pix, NULL) != WL_OK) rc = -2;
-                j->nnz += wl_get32(payload, JROW_BYTES * (size_t)i + 24);
-            }
-            if (rc == -2) {
-                snprintf(err->message, sizeof err->message, "a pixel's rows are not consecutive");
-                break;
-            }
-            if (rows < meta.chunk_rows) j->closed_short = 1;
-            j->rows += rows;
-            j->records++;
-            good = ftell(j->f);
-        }
-        free(payload);
-        if (rc == -2) {
-            char why[sizeof err->message];
-            snprintf(why, sizeof why, "%s", err->message);
-            size_t at_record = j->records;
-            journal_free(j);
-            return wl_wlt_fail(err, WL_ERROR_BAD_DATA,
-                               "journal %s.partial is inconsistent at record %zu (%s); remove it",
-                               path, at_record, why);
-        }
-        /* A torn record (killed mid-write) is dropped: its chunk is computed again. */
-        if (fflush(j->f) || ftruncate(fileno(j->f), good) || fseek(j->f, good, SEEK_SET)) {
-            wl_result e = io_fail(err, "cannot truncate", j->jpath);
-            journal_free(j);
-            return e;
-        }
-    } else {
-        if (j->f) fclose(j->f);
-        j->f = fopen(j->jpath, "w+b");
-        if (!j->f || fwrite(hdr, 1, sizeof hdr, j->f) != sizeof hdr || fflush(j->f)) {
-            wl_result e = io_fail(err, "cannot write", j->jpath);
-            journal_free(j);
-            return e;
-        }
+    meta_encode(job, &meta, &empty);
+    wl_journal_spec spec = {JOURNAL_TAG, WL_WLT_VERSION, job, sizeof job,
+                            payload_bytes(meta.chunk_rows, (uint64_t)meta.chunk_rows * j->N, j->N),
+                            check_record, j};
+    r = wl_journal_open(jpath, &spec, resume, &j->jr, NULL, NULL, err);
+    free(jpath);
+    if (r != WL_OK) {
+        journal_free(j, 0);
+        return r;
     }
     if (rows_done) *rows_done = j->rows;
     *out = j;
     return WL_OK;
 }
 
-wl_result wl_wlt_journal_append(wl_wlt_journal *j, const wl_wlt_chunk *c, wl_wlt_error *err)
+wl_result wl_wlt_journal_append(wl_wlt_journal *j, const wl_wlt_chunk *c, wl_io_error *err)
 {
     if (c->rows == 0) return WL_OK;
     if (j->closed_short)
-        return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT,
+        return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT,
                     "a chunk of fewer than %u rows was the last one; no rows may follow",
                     j->meta.chunk_rows);
     if (c->rows > j->meta.chunk_rows)
-        return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT, "chunk of %zu rows exceeds chunk_rows %u",
+        return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT, "chunk of %zu rows exceeds chunk_rows %u",
                     c->rows, j->meta.chunk_rows);
     if (j->rows + c->rows > UINT32_MAX)
-        return wl_wlt_fail(err, WL_ERROR_INVALID_ARGUMENT, "more than 2^32 - 1 rows");
+        return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT, "more than 2^32 - 1 rows");
     wl_result r = check_chunk(j, c, err);
     if (r != WL_OK) return r;
     uint64_t nnz = 0;
     for (size_t i = 0; i < c->rows; i++) nnz += c->nnz[i];
     size_t bytes = payload_bytes(c->rows, nnz, j->N);
     uint8_t *p = calloc(1, bytes);
-    if (!p) return wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory (%zu bytes)", bytes);
+    if (!p) return wl_io_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory (%zu bytes)", bytes);
     /* Pixel order is checked before anything is written, so a refused chunk leaves no trace. */
     int64_t last = j->last_pixel;
     for (size_t i = 0; i < c->rows; i++) {
@@ -898,16 +743,9 @@ wl_result wl_wlt_journal_append(wl_wlt_journal *j, const wl_wlt_chunk *c, wl_wlt
         memcpy(p + at + 4 * nnz, c->value, 2 * nnz);
     }
     memcpy(p + align_up(at + 6 * nnz, 8), c->importance, 8 * j->N);
-    uint8_t h[JREC_BYTES];
-    memcpy(h, MAGIC_RECORD, 4);
-    wl_put32(h, 4, (uint32_t)c->rows);
-    wl_put64(h, 8, bytes);
-    wl_put32(h, 16, wl_crc32(0, p, bytes));
-    wl_put32(h, 20, wl_crc32(0, h, 20));
-    int ok = fwrite(h, 1, sizeof h, j->f) == sizeof h && fwrite(p, 1, bytes, j->f) == bytes &&
-             fflush(j->f) == 0;
+    r = wl_journal_append(j->jr, (uint32_t)c->rows, p, bytes, err);
     free(p);
-    if (!ok) return io_fail(err, "cannot append to", j->jpath);
+    if (r != WL_OK) return r;
     if (c->rows < j->meta.chunk_rows) j->closed_short = 1;
     j->rows += c->rows;
     j->nnz += nnz;
@@ -916,51 +754,6 @@ wl_result wl_wlt_journal_append(wl_wlt_journal *j, const wl_wlt_chunk *c, wl_wlt
 }
 
 /* ---- Finish: journal -> tiled file ---------------------------------------------------------- */
-
-typedef struct out_stream {
-    int fd;
-    uint64_t at;
-    uint32_t crc;
-    uint8_t *buf;
-    size_t len, cap;
-    int failed;
-} out_stream;
-
-static void os_flush(out_stream *s)
-{
-    size_t done = 0;
-    while (!s->failed && done < s->len) {
-        ssize_t w = pwrite(s->fd, s->buf + done, s->len - done, (off_t)(s->at + done));
-        if (w <= 0) s->failed = 1;
-        else done += (size_t)w;
-    }
-    s->at += s->len;
-    s->len = 0;
-}
-
-static void os_put(out_stream *s, const void *data, size_t bytes)
-{
-    const uint8_t *p = data;
-    s->crc = wl_crc32(s->crc, p, bytes);
-    while (bytes) {
-        size_t n = s->cap - s->len < bytes ? s->cap - s->len : bytes;
-        memcpy(s->buf + s->len, p, n);
-        s->len += n;
-        p += n;
-        bytes -= n;
-        if (s->len == s->cap) os_flush(s);
-    }
-}
-
-static void os_zeros(out_stream *s, size_t bytes)
-{
-    static const uint8_t z[WL_WLT_ALIGN];
-    while (bytes) {
-        size_t n = bytes < sizeof z ? bytes : sizeof z;
-        os_put(s, z, n);
-        bytes -= n;
-    }
-}
 
 /* One tile's rows, turned into a column-compressed block by a stable counting sort. */
 typedef struct tile_builder {
@@ -1071,22 +864,9 @@ static void tb_free(tile_builder *b)
     free(b->block);
 }
 
-static wl_result fsync_dir_of(const char *path)
-{
-    char *dir = str_concat(path, "");
-    if (!dir) return WL_ERROR_OUT_OF_MEMORY;
-    char *slash = strrchr(dir, '/');
-    if (slash) *(slash == dir ? slash + 1 : slash) = 0;
-    int fd = open(slash ? dir : ".", O_RDONLY);
-    if (fd >= 0) {
-        fsync(fd);
-        close(fd);
-    }
-    free(dir);
-    return WL_OK;
-}
+enum { S_META, S_ROWS, S_PIXELS, S_IMPORTANCE, S_TILES, S_BLOCKS, S_COUNT };
 
-wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
+wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_io_error *err)
 {
     const wl_wlt_meta *m = &j->meta;
     const uint64_t N = j->N, rows = j->rows;
@@ -1097,24 +877,14 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
     l.rows = rows;
     l.tiles = (uint32_t)((rows + R - 1) / R);
     l.index_bytes = wl_wlt_index_bytes(m->n);
-    l.bytes[WL_WLT_SEC_ROWS] = rows * ROW_BYTES;
-    l.bytes[WL_WLT_SEC_PIXELS] = l.pixels * PIXEL_BYTES;
-    l.bytes[WL_WLT_SEC_IMPORTANCE] = N * 4;
-    l.bytes[WL_WLT_SEC_TILES] = (uint64_t)l.tiles * TILE_BYTES;
-    uint64_t at = WL_WLT_HEADER_BYTES;
-    for (unsigned s = 0; s < WL_WLT_SECTIONS; s++) {
-        l.off[s] = align_up(at, WL_WLT_ALIGN);
-        at = l.off[s] + l.bytes[s];
-    }
+    const wl_container_decl decl[S_COUNT] = {
+        {"META", WL_WLT_META_BYTES},       {TAGS[0], rows * ROW_BYTES},
+        {TAGS[1], l.pixels * PIXEL_BYTES}, {TAGS[2], N * 4},
+        {TAGS[3], (uint64_t)l.tiles * TILE_BYTES}, {TAGS[4], WL_CONTAINER_OPEN_ENDED}};
 
-    char suffix[64];
-    snprintf(suffix, sizeof suffix, ".tmp-%ld", (long)getpid());
-    char *tmp = str_concat(j->path, suffix);
     uint32_t *pix = calloc((size_t)l.pixels * 2, sizeof *pix);
     double *imp = calloc((size_t)N, sizeof *imp);
     uint8_t *tiles = calloc((size_t)l.tiles + 1, TILE_BYTES);
-    uint8_t *payload = NULL;
-    size_t pcap = 0;
     tile_builder tb;
     memset(&tb, 0, sizeof tb);
     tb.N = N;
@@ -1122,39 +892,36 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
     tb.divisor = m->dense_divisor;
     tb.count = calloc((size_t)N, sizeof *tb.count);
     tb.cols = malloc((size_t)N * sizeof *tb.cols);
-    out_stream rs = {-1, l.off[WL_WLT_SEC_ROWS], 0, malloc(1 << 20), 0, 1 << 20, 0};
-    out_stream bs = {-1, l.off[WL_WLT_SEC_BLOCKS], 0, malloc(1 << 20), 0, 1 << 20, 0};
-    FILE *in = NULL;
-    int fd = -1;
+    wl_container_writer *w = NULL;
     wl_result r = WL_OK;
-    if (!tmp || !pix || !imp || !tiles || !tb.count || !tb.cols || !rs.buf || !bs.buf) {
-        r = wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+    if (!pix || !imp || !tiles || !tb.count || !tb.cols) {
+        r = wl_io_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
         goto done;
     }
-    if (fflush(j->f) || !(in = fopen(j->jpath, "rb")) ||
-        fseek(in, WL_WLT_HEADER_BYTES, SEEK_SET)) {
-        r = io_fail(err, "cannot read", j->jpath);
+    if ((r = wl_journal_rewind(j->jr, err)) != WL_OK) goto done;
+    if ((r = wl_container_create(j->path, WL_WLT_MAGIC, WL_WLT_VERSION, WL_WLT_ALIGN, decl, S_COUNT,
+                                 &w, err)) != WL_OK)
         goto done;
-    }
-    fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd < 0) {
-        r = io_fail(err, "cannot create", tmp);
-        goto done;
-    }
-    rs.fd = bs.fd = fd;
 
     uint64_t row = 0, block_at = 0;
     uint32_t tile = 0;
     for (size_t rec = 0; rec < j->records; rec++) {
         uint32_t nrows = 0;
         size_t bytes = 0;
-        if (read_record(in, N, m->chunk_rows, &payload, &pcap, &nrows, &bytes) != 1) {
-            r = wl_wlt_fail(err, WL_ERROR_BAD_DATA, "journal %s changed or is corrupt at record %zu",
-                     j->jpath, rec);
+        const uint8_t *payload = NULL;
+        if (wl_journal_next(j->jr, &nrows, &payload, &bytes, err) != 1 ||
+            payload_bytes(nrows, 0, N) > bytes) {
+            r = wl_io_fail(err, WL_ERROR_BAD_DATA, "journal %s changed or is corrupt at record %zu",
+                           wl_journal_path(j->jr), rec);
             goto done;
         }
         uint64_t nnz = 0;
         for (uint32_t i = 0; i < nrows; i++) nnz += wl_get32(payload, JROW_BYTES * (size_t)i + 24);
+        if (payload_bytes(nrows, nnz, N) != bytes) {
+            r = wl_io_fail(err, WL_ERROR_BAD_DATA, "journal %s changed or is corrupt at record %zu",
+                           wl_journal_path(j->jr), rec);
+            goto done;
+        }
         const uint8_t *idx = payload + JROW_BYTES * (size_t)nrows;
         const uint8_t *val = idx + 4 * nnz;
         const uint8_t *ip = payload + align_up(JROW_BYTES * (size_t)nrows + 6 * nnz, 8);
@@ -1162,11 +929,11 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
         for (uint32_t i = 0; i < nrows; i++, row++) {
             const uint8_t *q = payload + JROW_BYTES * (size_t)i;
             uint32_t p = wl_get32(q, 0), k = wl_get32(q, 24);
-            os_put(&rs, q, ROW_BYTES);
+            wl_container_put(w, S_ROWS, q, ROW_BYTES);
             if (pix[2 * p + 1] == 0) pix[2 * p] = (uint32_t)row;
             pix[2 * p + 1]++;
             if (tb_reserve(&tb, k)) {
-                r = wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+                r = wl_io_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
                 goto done;
             }
             for (uint32_t e = 0; e < k; e++) {
@@ -1174,7 +941,8 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
                 memcpy(&tb.e_val[tb.ne], val + 2 * (size_t)e, 2);
                 tb.e_row[tb.ne] = (uint8_t)tb.rows;
                 if (tb.e_col[tb.ne] >= N) {
-                    r = wl_wlt_fail(err, WL_ERROR_BAD_DATA, "journal %s: index out of range", j->jpath);
+                    r = wl_io_fail(err, WL_ERROR_BAD_DATA, "journal %s: index out of range",
+                                   wl_journal_path(j->jr));
                     goto done;
                 }
                 /* a zero contributes nothing; dropping it keeps slabs' zeros meaning "absent" */
@@ -1188,13 +956,13 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
                 int ok = 1;
                 uint64_t b = tb_emit(&tb, &nc, &nw, &ok);
                 if (!ok) {
-                    r = wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+                    r = wl_io_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
                     goto done;
                 }
                 wl_put64(tiles, TILE_BYTES * (size_t)tile, block_at);
                 wl_put32(tiles, TILE_BYTES * (size_t)tile + 8, nc);
                 wl_put32(tiles, TILE_BYTES * (size_t)tile + 12, nw);
-                os_put(&bs, tb.block, (size_t)b);
+                wl_container_put(w, S_BLOCKS, tb.block, (size_t)b);
                 block_at += b;
                 l.nnz += ne;
                 l.columns += nc;
@@ -1202,78 +970,30 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err)
             }
         }
     }
-    os_flush(&rs);
-    os_flush(&bs);
-    l.bytes[WL_WLT_SEC_BLOCKS] = block_at;
-    l.crc[WL_WLT_SEC_ROWS] = rs.crc;
-    l.crc[WL_WLT_SEC_BLOCKS] = bs.crc;
     float *impf = (float *)tb.cols; /* N floats fit in the column scratch */
     for (uint64_t i = 0; i < N; i++) {
         impf[i] = (float)imp[i];
         if (!(impf[i] <= 3.4028234663852886e38f)) { /* finite doubles can sum past float */
-            r = wl_wlt_fail(err, WL_ERROR_BAD_DATA, "journal %s: importance %llu overflows a float",
-                            j->jpath, (unsigned long long)i);
+            r = wl_io_fail(err, WL_ERROR_BAD_DATA, "journal %s: importance %llu overflows a float",
+                           wl_journal_path(j->jr), (unsigned long long)i);
             goto done;
         }
     }
-    l.crc[WL_WLT_SEC_PIXELS] = wl_crc32(0, pix, (size_t)l.bytes[WL_WLT_SEC_PIXELS]);
-    l.crc[WL_WLT_SEC_IMPORTANCE] = wl_crc32(0, impf, (size_t)l.bytes[WL_WLT_SEC_IMPORTANCE]);
-    l.crc[WL_WLT_SEC_TILES] = wl_crc32(0, tiles, (size_t)l.bytes[WL_WLT_SEC_TILES]);
-    uint8_t hdr[WL_WLT_HEADER_BYTES];
-    header_encode(hdr, MAGIC_FILE, m, &l);
-    out_stream hs = {fd, 0, 0, malloc(1 << 20), 0, 1 << 20, 0};
-    if (!hs.buf) {
-        r = wl_wlt_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
-        goto done;
-    }
-    /* Everything between sections is zero padding, so equal inputs give equal bytes. */
-    os_put(&hs, hdr, sizeof hdr);
-    os_zeros(&hs, (size_t)(l.off[WL_WLT_SEC_ROWS] - hs.at - hs.len));
-    os_flush(&hs);
-    hs.at = l.off[WL_WLT_SEC_ROWS] + l.bytes[WL_WLT_SEC_ROWS];
-    os_zeros(&hs, (size_t)(l.off[WL_WLT_SEC_PIXELS] - hs.at));
-    os_put(&hs, pix, (size_t)l.bytes[WL_WLT_SEC_PIXELS]);
-    os_zeros(&hs, (size_t)(l.off[WL_WLT_SEC_IMPORTANCE] - hs.at - hs.len));
-    os_put(&hs, impf, (size_t)l.bytes[WL_WLT_SEC_IMPORTANCE]);
-    os_zeros(&hs, (size_t)(l.off[WL_WLT_SEC_TILES] - hs.at - hs.len));
-    os_put(&hs, tiles, (size_t)l.bytes[WL_WLT_SEC_TILES]);
-    os_zeros(&hs, (size_t)(l.off[WL_WLT_SEC_BLOCKS] - hs.at - hs.len));
-    os_flush(&hs);
-    int failed = hs.failed || rs.failed || bs.failed;
-    free(hs.buf);
-    if (failed || ftruncate(fd, (off_t)(l.off[WL_WLT_SEC_BLOCKS] + block_at)) || fsync(fd)) {
-        r = io_fail(err, "cannot write", tmp);
-        goto done;
-    }
-    if (close(fd)) {
-        fd = -1;
-        r = io_fail(err, "cannot write", tmp);
-        goto done;
-    }
-    fd = -1;
-    if (rename(tmp, j->path)) {
-        r = io_fail(err, "cannot rename the finished file to", j->path);
-        goto done;
-    }
-    fsync_dir_of(j->path);
-    fclose(in);
-    in = NULL;
-    fclose(j->f);
-    j->f = NULL;
-    unlink(j->jpath);
+    uint8_t meta[WL_WLT_META_BYTES];
+    meta_encode(meta, m, &l);
+    wl_container_put(w, S_META, meta, sizeof meta);
+    wl_container_put(w, S_PIXELS, pix, (size_t)decl[S_PIXELS].bytes);
+    wl_container_put(w, S_IMPORTANCE, impf, (size_t)decl[S_IMPORTANCE].bytes);
+    wl_container_put(w, S_TILES, tiles, (size_t)decl[S_TILES].bytes);
+    r = wl_container_commit(w, err);
+    w = NULL;
 
 done:
-    if (in) fclose(in);
-    if (fd >= 0) close(fd);
-    if (r != WL_OK && tmp) unlink(tmp);
-    free(tmp);
+    wl_container_abort(w);
     free(pix);
     free(imp);
     free(tiles);
-    free(payload);
-    free(rs.buf);
-    free(bs.buf);
     tb_free(&tb);
-    journal_free(j);
+    journal_free(j, r == WL_OK); /* a finished job's journal is removed */
     return r;
 }

@@ -7,14 +7,19 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "io/io.h"
 #include "wavelight.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-#define WL_WLT_VERSION 2 /* 2: dense column slabs + packed sparse entries (docs/TRANSPORT.md) */
-#define WL_WLT_HEADER_BYTES 1024
+/* 3: the sections of version 2 (dense column slabs + packed sparse entries) in the library's
+ * container (docs/FORMATS.md), the header fields in its META section. Version 2 files began "WLT1"
+ * and are refused by name. */
+#define WL_WLT_VERSION 3
+#define WL_WLT_MAGIC "WLTRANSP"
+#define WL_WLT_META_BYTES 768 /* the META section; the journal's job is the same bytes */
 #define WL_WLT_ALIGN 64
 #define WL_WLT_MAX_TILE_ROWS 256 /* entry rows are stored as uint8 */
 #define WL_WLT_DEFAULT_TILE_ROWS 256
@@ -36,19 +41,6 @@ enum {
     WL_WLT_SEC_BLOCKS,     /* the tiles' blocks: column list, descriptors, slabs and entries */
     WL_WLT_SECTIONS
 };
-
-/* Errors of the file layer: a code and a message that the caller prefixes with the file name. */
-typedef struct wl_wlt_error {
-    wl_result code;
-    char message[512];
-} wl_wlt_error;
-/* Fills err (if not NULL) with code and the printf-formatted message; returns code. The file
- * parsers that need no device (.wlt, .sh, .miss) report through it. */
-wl_result wl_wlt_fail(wl_wlt_error *err, wl_result code, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
 
 /* What the precompute knows before the first row: it identifies the job (a resumed journal must
  * carry the same bytes) and is copied into the final header. */
@@ -96,11 +88,11 @@ typedef struct wl_wlt_journal wl_wlt_journal;
 /* Opens OUT.wlt.partial next to path. resume = 0 starts over; otherwise a journal of the same
  * job is kept (a torn last record is cut off) and *rows_done says how many rows it holds. */
 wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta, int resume,
-                              wl_wlt_journal **out, size_t *rows_done, wl_wlt_error *err);
+                              wl_wlt_journal **out, size_t *rows_done, wl_io_error *err);
 /* Appends one chunk and flushes it to the file. */
-wl_result wl_wlt_journal_append(wl_wlt_journal *j, const wl_wlt_chunk *c, wl_wlt_error *err);
+wl_result wl_wlt_journal_append(wl_wlt_journal *j, const wl_wlt_chunk *c, wl_io_error *err);
 /* Writes the tiled file (OUT.wlt.tmp-<pid>, fsync, rename), removes the journal, frees j. */
-wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_wlt_error *err);
+wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_io_error *err);
 /* Closes and frees j, keeping the journal for a resume. NULL ok. */
 void wl_wlt_journal_abort(wl_wlt_journal *j);
 size_t wl_wlt_journal_rows(const wl_wlt_journal *j);
@@ -116,7 +108,10 @@ typedef struct wl_wlt_view {
 } wl_wlt_view;
 
 /* Checks everything the relight kernel and the host rely on (see docs/TRANSPORT.md). */
-wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_wlt_error *err);
+wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_io_error *err);
+/* The container's frame and META only (no section CRC but META's, no section contents): what
+ * another format needs to know of the .wlt it belongs to. v's section pointers stay NULL. */
+wl_result wl_wlt_peek(const uint8_t *data, size_t size, wl_wlt_view *v, wl_io_error *err);
 const char *wl_wlt_section_name(unsigned s);
 
 /* Bytes of one tile's block: columns (index_bytes each), pad to 4, one u32 descriptor per
@@ -172,9 +167,6 @@ void wl_transport_streamed(wl_transport t, uint64_t *payload, uint64_t *lists, u
 wl_context wl_transport_context(wl_transport t);
 const wl_wlt_meta *wl_transport_meta(wl_transport t);
 
-uint32_t wl_crc32(uint32_t crc, const void *data, size_t bytes); /* zlib's CRC-32 */
-uint16_t wl_half_from_float(float f); /* round to nearest even, like vstore_half_rte */
-float wl_half_to_float(uint16_t h);   /* exact, like vload_half */
 /* Index width of the file format for cube size n: 2 bytes when 6 n^2 <= 65536, else 4. */
 uint32_t wl_wlt_index_bytes(unsigned n);
 

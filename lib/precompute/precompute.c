@@ -10,7 +10,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "precompute/precompute_internal.h"
+#include "formats/miss.h"
 #include "trace/rays.h"
 #include "trace/sampling.h"
 #include "double_product/sh_transport.h"
@@ -582,52 +582,13 @@ static wl_result chunk_status(const job *jb)
 
 /* ---- Side files ----------------------------------------------------------------------------- */
 
-static wl_result write_atomic(wl_context ctx, const char *path, const void *data, size_t bytes)
-{
-    char tmp[4096];
-    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld", path, (long)getpid()) >= (int)sizeof tmp)
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "path too long: %s", path);
-    FILE *f = fopen(tmp, "wb");
-    int ok = f && fwrite(data, 1, bytes, f) == bytes;
-    ok = f && fflush(f) == 0 && ok && fsync(fileno(f)) == 0;
-    if (f && fclose(f) != 0) ok = 0;
-    if (!ok || rename(tmp, path) != 0) {
-        remove(tmp);
-        return wl_fail(ctx, WL_ERROR_IO, "cannot write %s", path);
-    }
-    return WL_OK;
-}
-
-static void put_u32(uint8_t *b, size_t *at, uint32_t v) { memcpy(b + *at, &v, 4); *at += 4; }
-static void put_u64(uint8_t *b, size_t *at, uint64_t v) { memcpy(b + *at, &v, 8); *at += 8; }
-static void put_f64(uint8_t *b, size_t *at, double v) { memcpy(b + *at, &v, 8); *at += 8; }
-
-/* The ".miss" file (docs/PRECOMPUTE.md): the camera and, per pixel, which samples missed. */
+/* The ".miss" file (lib/formats/miss.h): the camera and, per pixel, which samples missed. */
 static wl_result write_miss(const job *jb, const char *path, uint64_t hash)
 {
-    const wl_camera *c = &jb->s->camera;
-    size_t bytes = WL_MISS_HEADER_BYTES + jb->units * 8 + 4, at = 0;
-    uint8_t *b = calloc(1, bytes);
-    if (!b) return wl_fail(jb->s->ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory for %s", path);
-    memcpy(b, WL_MISS_MAGIC, 8);
-    at = 8;
-    put_u32(b, &at, WL_MISS_VERSION);
-    put_u32(b, &at, jb->width);
-    put_u32(b, &at, jb->height);
-    put_u32(b, &at, jb->S);
-    put_u64(b, &at, hash);
-    for (int k = 0; k < 16; k++) put_f64(b, &at, c->to_world[k]);
-    put_f64(b, &at, c->fov_x);
-    put_f64(b, &at, c->near_clip);
-    put_f64(b, &at, c->far_clip);
-    put_f64(b, &at, c->principal_offset[0]);
-    put_f64(b, &at, c->principal_offset[1]);
-    at = WL_MISS_HEADER_BYTES;
-    for (size_t p = 0; p < jb->units; p++) put_u64(b, &at, jb->miss[p]);
-    put_u32(b, &at, wl_crc32(0, b, at));
-    wl_result r = write_atomic(jb->s->ctx, path, b, bytes);
-    free(b);
-    return r;
+    wl_miss_view v = {jb->width, jb->height, jb->S, hash, jb->s->camera, (const uint8_t *)jb->miss};
+    wl_io_error e;
+    if (wl_miss_write(path, &v, &e) != WL_OK) return wl_fail(jb->s->ctx, e.code, "%s", e.message);
+    return WL_OK;
 }
 
 static char *with_suffix(const char *path, const char *suffix)

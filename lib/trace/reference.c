@@ -10,7 +10,7 @@
 #include <string.h>
 
 #include "io/bytes.h"
-#include "precompute/precompute_internal.h"
+#include "formats/miss.h"
 #include "trace/rays.h"
 #include "trace/sampling.h"
 #include "scene/scene.h"
@@ -267,7 +267,7 @@ wl_result wl_background_from_misses(wl_environment env, const char *miss_path, u
     size_t size;
     WL_CHECK(wl_file_map(ctx, miss_path, &b, &size));
     wl_miss_view mv;
-    wl_wlt_error e;
+    wl_io_error e;
     wl_result r = wl_miss_parse(b, size, &mv, &e);
     if (r != WL_OK) r = wl_fail(ctx, r, "%s: %s", miss_path, e.message);
     else if (mv.width != width || mv.height != height)

@@ -119,7 +119,7 @@ void wl_wlt_writer_abort(wl_wlt_writer w)
     free(w);
 }
 
-static wl_result forward(wl_context ctx, const wl_wlt_error *e)
+static wl_result forward(wl_context ctx, const wl_io_error *e)
 {
     return wl_fail(ctx, e->code, "%s", e->message);
 }
@@ -137,7 +137,7 @@ wl_result wl_wlt_writer_open(wl_context ctx, const char *path, const wl_wlt_meta
     if (!w) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     wl_context_retain(ctx);
     w->ctx = ctx;
-    wl_wlt_error e = {0, ""};
+    wl_io_error e = {0, ""};
     if (wl_wlt_journal_open(path, meta, resume, &w->j, rows_done, &e) != WL_OK) {
         wl_wlt_writer_abort(w);
         return wl_fail(ctx, e.code, "%s: %s", path, e.message);
@@ -215,7 +215,7 @@ wl_result wl_wlt_writer_add_encoded(wl_wlt_writer w, const wl_wlt_chunk *chunk)
     if (!chunk || (chunk->rows && (!chunk->info || !chunk->scale || !chunk->nnz ||
                                    !chunk->importance)))
         return wl_fail(w->ctx, WL_ERROR_INVALID_ARGUMENT, "%s: NULL argument", fn);
-    wl_wlt_error e = {0, ""};
+    wl_io_error e = {0, ""};
     if (wl_wlt_journal_append(w->j, chunk, &e) != WL_OK) return forward(w->ctx, &e);
     return WL_OK;
 }
@@ -225,7 +225,7 @@ wl_result wl_wlt_writer_finish(wl_wlt_writer w)
     if (!w) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "wl_wlt_writer_finish: writer is NULL");
     wl_context ctx = w->ctx;
     wl_context_retain(ctx);
-    wl_wlt_error e = {0, ""};
+    wl_io_error e = {0, ""};
     wl_result r = wl_wlt_journal_finish(w->j, &e);
     w->j = NULL;
     wl_wlt_writer_abort(w);

@@ -125,7 +125,7 @@ static void stored_read(const char *path, stored *out)
     CHECK(fread(b, 1, size, f) == size);
     fclose(f);
     wl_wlt_view v;
-    wl_wlt_error e;
+    wl_io_error e;
     CHECK(wl_wlt_parse(b, size, &v, &e) == WL_OK);
     memset(out, 0, sizeof *out);
     out->rows = (size_t)v.rows;
@@ -646,7 +646,7 @@ static void test_split(wl_context ctx)
             CHECK(fread(b, 1, size, f) == size);
             fclose(f);
             wl_wlt_view v;
-            wl_wlt_error e;
+            wl_io_error e;
             CHECK(wl_wlt_parse(b, size, &v, &e) == WL_OK);
             CHECK(v.tiles == 2 && v.nnz == at);
             for (uint32_t t = 0; t < 2; t++) {

@@ -10,6 +10,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "container_edit.h"
 #include "double_product/sh_transport.h"
 #include "wl_test.h"
 #include "formats/wlt.h"
@@ -197,18 +198,20 @@ static void check_projection(unsigned n, unsigned K, unsigned chunk)
     sh_write(&s, path, K, chunk, 42);
     size_t size = 0;
     uint8_t *b = wl_test_read_file(path, &size);
-    CHECK(b && size == wl_sht_file_bytes(s.rows, K));
-    if (!b || size != wl_sht_file_bytes(s.rows, K)) {
+    wl_sht_view view;
+    wl_io_error pe;
+    CHECK(b && wl_sht_parse(b, size, &view, &pe) == WL_OK);
+    if (!b || wl_sht_parse(b, size, &view, &pe) != WL_OK || view.meta.rows != s.rows ||
+        view.meta.K != K) {
+        CHECK(0);
         free(b);
         synth_free(&s);
         return;
     }
-    CHECK(memcmp(b, WL_SHT_MAGIC, 8) == 0);
     unsigned L = 1;
     while (L * L < K) L++;
     double *y = sh_table(n, K);
-    const float *alb = (const float *)(b + wl_sht_albedo_at());
-    const float *got = (const float *)(b + wl_sht_coef_at(s.rows));
+    const float *alb = view.albedo, *got = view.coef;
     double worst = 0;
     int bad = 0, albedo_ok = 1;
     for (size_t r = 0; r < s.rows; r++) {
@@ -258,10 +261,11 @@ static void test_projection_invariance(void)
         free(fb);
     }
     unsetenv("WAVELIGHT_LOCAL_SIZE");
-    sh_write(&s, b, 49, 256, 5); /* one chunk: only the header's chunk_rows differs */
+    sh_write(&s, b, 49, 256, 5); /* one chunk: only META's chunk_rows differs */
     uint8_t *fb = wl_test_read_file(b, &nb);
-    CHECK(fa && fb && na == nb && memcmp(fa + WL_SHT_HEADER_BYTES, fb + WL_SHT_HEADER_BYTES,
-                                         na - WL_SHT_HEADER_BYTES) == 0);
+    CHECK(fa && fb && na == nb);
+    size_t albd = fa ? wl_test_section(fa, na, "ALBD", NULL) : WL_TEST_NO_SECTION;
+    CHECK(albd != WL_TEST_NO_SECTION && fb && memcmp(fa + albd, fb + albd, na - albd) == 0);
     free(fa);
     free(fb);
     synth_free(&s);
@@ -308,12 +312,13 @@ static void test_journal(void)
     size_t nj = 0;
     uint8_t *j = wl_test_read_file(part, &nj);
     size_t rec = 24 + (size_t)C * (3 + K) * 4;
-    CHECK(j && nj == WL_SHT_HEADER_BYTES + 3 * rec);
+    const size_t jh = WL_JOURNAL_HEADER_BYTES(WL_SHT_META_BYTES);
+    CHECK(j && nj == jh + 3 * rec);
     write_all(part, j, nj - 5);
     CHECK_OK(ctx, wl_sht_writer_open(ctx, b, &m, 1, s.rows, &w, &done));
     CHECK(done == 32);
     wl_sht_writer_abort(w);
-    j[WL_SHT_HEADER_BYTES + rec + 24 + 100] ^= 1; /* the second record's payload */
+    j[jh + rec + 24 + 100] ^= 1; /* the second record's payload */
     write_all(part, j, nj);
     CHECK_OK(ctx, wl_sht_writer_open(ctx, b, &m, 1, s.rows, &w, &done));
     CHECK(done == 16);
@@ -349,24 +354,6 @@ static void test_journal(void)
 
 /* ---- The loader ------------------------------------------------------------------------- */
 
-/* Recomputes every checksum (the sections' where the header's sizes fit the buffer), so that a
- * mutation reaches the checks behind them. */
-static void fix_crcs(uint8_t *b, size_t size)
-{
-    uint64_t rows;
-    uint32_t K;
-    memcpy(&rows, b + 40, 8);
-    memcpy(&K, b + 16, 4);
-    if (wl_sht_file_bytes(rows, K) <= size) {
-        uint32_t ca = wl_crc32(0, b + wl_sht_albedo_at(), (size_t)(12 * rows));
-        uint32_t cc = wl_crc32(0, b + wl_sht_coef_at(rows), (size_t)(4 * rows * K));
-        memcpy(b + WL_SHT_CRC_ALBEDO_AT, &ca, 4);
-        memcpy(b + WL_SHT_CRC_COEF_AT, &cc, 4);
-    }
-    uint32_t h = wl_crc32(0, b, WL_SHT_HEADER_CRC_AT);
-    memcpy(b + WL_SHT_HEADER_CRC_AT, &h, 4);
-}
-
 static void expect_refused(const char *path, const uint8_t *b, size_t size, wl_result code,
                            const char *words)
 {
@@ -398,9 +385,13 @@ static void test_loader(void)
 
     size_t size = 0;
     uint8_t *f = wl_test_read_file(good, &size), *m = malloc(size);
-    uint64_t c0 = wl_sht_coef_at(s.rows);
+    uint64_t albd_bytes = 0;
+    const size_t c0 = wl_test_section(f, size, "COEF", NULL),
+                 a0 = wl_test_section(f, size, "ALBD", &albd_bytes),
+                 m0 = wl_test_section(f, size, "META", NULL);
+    CHECK(c0 != WL_TEST_NO_SECTION && a0 != WL_TEST_NO_SECTION && m0 != WL_TEST_NO_SECTION);
     expect_refused(bad, f, size - 1, WL_ERROR_BAD_DATA, "truncated");
-    expect_refused(bad, f, 100, WL_ERROR_BAD_DATA, "too short");
+    expect_refused(bad, f, 100, WL_ERROR_BAD_DATA, "truncated");
     expect_refused(bad, f, 0, WL_ERROR_BAD_DATA, "too short");
 #define MUTATE(stmt, code, words)                                                        \
     do {                                                                                 \
@@ -408,33 +399,37 @@ static void test_loader(void)
         stmt;                                                                            \
         expect_refused(bad, m, size, code, words);                                       \
     } while (0)
-    MUTATE(m[0] = 'X', WL_ERROR_BAD_DATA, "bad magic");
-    MUTATE(memcpy(m, WL_SHT_JMAGIC, 8), WL_ERROR_BAD_DATA, "unfinished");
+    MUTATE(m[0] = 'X', WL_ERROR_BAD_DATA, "no WLSHROWS magic");
+    MUTATE(memcpy(m, WL_JOURNAL_MAGIC, 8), WL_ERROR_BAD_DATA, "unfinished");
     MUTATE(m[20] ^= 1, WL_ERROR_BAD_DATA, "header checksum");
-    MUTATE(m[c0 + 5] ^= 4, WL_ERROR_BAD_DATA, "section coefficients: checksum mismatch");
-    MUTATE(m[wl_sht_albedo_at() + 2] ^= 4, WL_ERROR_BAD_DATA, "section albedo: checksum mismatch");
-    uint32_t v = 2;
-    MUTATE((memcpy(m + 8, &v, 4), fix_crcs(m, size)), WL_ERROR_UNSUPPORTED, "format version 2");
+    MUTATE(m[c0 + 5] ^= 4, WL_ERROR_BAD_DATA, "section COEF: checksum mismatch");
+    MUTATE(m[a0 + 2] ^= 4, WL_ERROR_BAD_DATA, "section ALBD: checksum mismatch");
+    MUTATE(m[m0 + 1] ^= 4, WL_ERROR_BAD_DATA, "section META: checksum mismatch");
+    uint32_t v = 3;
+    MUTATE((memcpy(m + 8, &v, 4), wl_test_reseal(m, size)), WL_ERROR_UNSUPPORTED, "format version 3");
+    v = 1; /* version 1: the same magic, no container */
+    MUTATE((memcpy(m + 8, &v, 4), wl_test_reseal(m, size)), WL_ERROR_UNSUPPORTED,
+           "format version 1; this library reads version 2: precompute the scene again with --sh");
     v = 10;
-    MUTATE((memcpy(m + 16, &v, 4), fix_crcs(m, size)), WL_ERROR_BAD_DATA, "K is not a square");
+    MUTATE((memcpy(m + m0, &v, 4), wl_test_reseal(m, size)), WL_ERROR_BAD_DATA, "K is not a square");
     v = 0xFFFFFFFFu; /* the square test once counted L up to sqrt(K) on 32 bits, forever */
-    MUTATE((memcpy(m + 16, &v, 4), fix_crcs(m, size)), WL_ERROR_BAD_DATA, "K is not a square");
+    MUTATE((memcpy(m + m0, &v, 4), wl_test_reseal(m, size)), WL_ERROR_BAD_DATA, "K is not a square");
     v = 65537u * 65537u; /* wraps to 131073 on 32 bits: not a square, not in range */
-    MUTATE((memcpy(m + 16, &v, 4), fix_crcs(m, size)), WL_ERROR_BAD_DATA, "K is not a square");
+    MUTATE((memcpy(m + m0, &v, 4), wl_test_reseal(m, size)), WL_ERROR_BAD_DATA, "K is not a square");
     v = 3;
-    MUTATE((memcpy(m + 20, &v, 4), fix_crcs(m, size)), WL_ERROR_BAD_DATA, "cube size");
+    MUTATE((memcpy(m + m0 + 4, &v, 4), wl_test_reseal(m, size)), WL_ERROR_BAD_DATA, "cube size");
     v = 4;
-    MUTATE((memcpy(m + 16, &v, 4), fix_crcs(m, size)), WL_ERROR_BAD_DATA, "truncated or extended");
-    MUTATE((m[90] = 1, fix_crcs(m, size)), WL_ERROR_BAD_DATA, "reserved byte 90");
+    MUTATE((memcpy(m + m0, &v, 4), wl_test_reseal(m, size)), WL_ERROR_BAD_DATA, "section COEF: 720 bytes, expected 320");
+    MUTATE((m[m0 + 50] = 1, wl_test_reseal(m, size)), WL_ERROR_BAD_DATA, "reserved byte 50");
     float x = NAN;
-    MUTATE((memcpy(m + c0 + 4 * 13, &x, 4), fix_crcs(m, size)), WL_ERROR_BAD_DATA, "row 1, term 4: value is not finite");
+    MUTATE((memcpy(m + c0 + 4 * 13, &x, 4), wl_test_reseal(m, size)), WL_ERROR_BAD_DATA, "row 1, term 4: value is not finite");
     x = INFINITY;
-    MUTATE((memcpy(m + c0 + 4 * 9, &x, 4), fix_crcs(m, size)), WL_ERROR_BAD_DATA, "row 1, term 0");
+    MUTATE((memcpy(m + c0 + 4 * 9, &x, 4), wl_test_reseal(m, size)), WL_ERROR_BAD_DATA, "row 1, term 0");
     x = -0.5f;
-    MUTATE((memcpy(m + wl_sht_albedo_at() + 4 * 7, &x, 4), fix_crcs(m, size)), WL_ERROR_BAD_DATA,
+    MUTATE((memcpy(m + a0 + 4 * 7, &x, 4), wl_test_reseal(m, size)), WL_ERROR_BAD_DATA,
            "row 2: albedo -0.5");
-    if (wl_sht_albedo_at() + 12 * s.rows < c0)
-        MUTATE((m[c0 - 1] = 1, fix_crcs(m, size)), WL_ERROR_BAD_DATA, "padding byte");
+    CHECK(a0 + albd_bytes < c0);
+    MUTATE((m[c0 - 1] = 1, wl_test_reseal(m, size)), WL_ERROR_BAD_DATA, "padding before section COEF");
 #undef MUTATE
     char missing[700];
     path_in_dir(missing, sizeof missing, "missing.sh");
@@ -507,7 +502,9 @@ static void check_relight_sh(unsigned n, unsigned Kst, const size_t *Ks, size_t 
     sh_write(&s, sp, Kst, 37, 0xabc0u + n);
     size_t fs = 0;
     uint8_t *file = wl_test_read_file(sp, &fs);
-    const float *tcoef = (const float *)(file + wl_sht_coef_at(s.rows));
+    size_t coef_at = file ? wl_test_section(file, fs, "COEF", NULL) : WL_TEST_NO_SECTION;
+    CHECK(coef_at != WL_TEST_NO_SECTION);
+    const float *tcoef = (const float *)(const void *)(file + coef_at);
     wl_transport t = NULL;
     wl_sh_transport st = NULL;
     CHECK_OK(ctx, wl_transport_load(ctx, wp, &t));

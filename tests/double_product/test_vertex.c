@@ -8,6 +8,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "container_edit.h"
 #include <sys/stat.h>
 
 #include "test_capture.h"
@@ -373,16 +375,20 @@ static void test_vertex_order(void)
 
 /* ---- Header fields and errors ------------------------------------------------------------- */
 
-/* Rewrites header bytes [at, at + n) of path's file (then its CRC) into out. */
+/* Rewrites bytes [at, at + n) of the META section of path's file (lib/formats/wlt.c: M_*), then
+ * its checksums, into out. */
 static void patch_header(const char *path, const char *out, size_t at, const void *bytes, size_t n)
 {
     size_t size = 0;
     uint8_t *b = wl_test_read_file(path, &size);
-    CHECK(b && size > 1024);
-    if (!b) return;
-    memcpy(b + at, bytes, n);
-    uint32_t crc = wl_crc32(0, b, 1020);
-    memcpy(b + 1020, &crc, 4);
+    size_t meta = b ? wl_test_section(b, size, "META", NULL) : WL_TEST_NO_SECTION;
+    CHECK(b && meta != WL_TEST_NO_SECTION);
+    if (!b || meta == WL_TEST_NO_SECTION) {
+        free(b);
+        return;
+    }
+    memcpy(b + meta + at, bytes, n);
+    wl_test_reseal(b, size);
     write_all(out, b, size);
     free(b);
 }
@@ -428,10 +434,10 @@ static void test_header_and_errors(void)
     CHECK_ERR(ctx, wl_ply_write_colors(ctx, bad, 1, one, NULL, one, 7, 0, 0, NULL),
               WL_ERROR_INVALID_ARGUMENT);
 
-    /* A file of an earlier build (zeros at 760..799) still loads; without a film size the view
-     * needs one. */
-    const uint8_t zeros[40] = {0};
-    patch_header(vpath, old, 760, zeros, sizeof zeros);
+    /* A file without a film size or environment (zeros at META 44..67: the constant flag and
+     * radiance, the film) loads; without a film size the view needs one. */
+    const uint8_t zeros[24] = {0};
+    patch_header(vpath, old, 44, zeros, sizeof zeros);
     CHECK_OK(ctx, wl_transport_load(ctx, old, &t));
     CHECK(info_of(t).film_width == 0 && info_of(t).has_constant == 0);
     CHECK_ERR(ctx, wl_vertex_view_create(t, vply, 0, 0, 1, &v), WL_ERROR_INVALID_ARGUMENT);
@@ -455,12 +461,12 @@ static void test_header_and_errors(void)
         size_t n;
         const char *why;
     } cases[] = {
-        {vpath, 780, &flag2, 4, "flag"},
-        {vpath, 760, film_half, 8, "film size"},
-        {ipath, 760, film_img, 8, "image mode with a film size"},
-        {ipath, 768, neg, 12, "constant radiance"},
-        {envmap_wlt, 768, &onef, 4, "without its flag"},
-        {vpath, 784, &nan_offset, 8, "principal point"},
+        {vpath, 44, &flag2, 4, "flag"},
+        {vpath, 60, film_half, 8, "film size"},
+        {ipath, 60, film_img, 8, "image mode with a film size"},
+        {ipath, 48, neg, 12, "constant radiance"},
+        {envmap_wlt, 48, &onef, 4, "without its flag"},
+        {vpath, 264, &nan_offset, 8, "principal point"},
     };
     for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
         patch_header(cases[k].file, bad, cases[k].at, cases[k].bytes, cases[k].n);

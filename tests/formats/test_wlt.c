@@ -7,8 +7,10 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "container_edit.h"
 #include "wl_test.h"
 #include "formats/wlt.h"
+#include <dirent.h>
 
 static char dir[512];
 
@@ -27,6 +29,22 @@ static void write_all(const char *path, const uint8_t *b, size_t size)
 }
 
 static int file_exists(const char *path) { return access(path, F_OK) == 0; }
+
+/* Whether a temporary of the atomic writer (PATH.tmp-*, lib/io/atomic_file.c) is left beside path. */
+static int temporary_left(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    char folder[600], prefix[300];
+    snprintf(folder, sizeof folder, "%.*s", slash ? (int)(slash - path) : 1, slash ? path : ".");
+    snprintf(prefix, sizeof prefix, "%s.tmp-", slash ? slash + 1 : path);
+    DIR *d = opendir(folder);
+    if (!d) return 0;
+    int found = 0;
+    for (struct dirent *de; (de = readdir(d));)
+        if (!strncmp(de->d_name, prefix, strlen(prefix))) found = 1;
+    closedir(d);
+    return found;
+}
 
 /* ---- half and CRC ---------------------------------------------------------------------------- */
 
@@ -246,7 +264,7 @@ static void job_append(wl_wlt_journal *jr, const job *j, size_t c0, size_t c1)
         if (r1 > j->rows) r1 = j->rows;
         wl_wlt_chunk ch = {r1 - r0, j->info + r0, j->scale + r0, j->nnz + r0,
                            j->index + j->start[r0], j->value + j->start[r0], j->importance + c * N};
-        wl_wlt_error e = {0, ""};
+        wl_io_error e = {0, ""};
         wl_result r = wl_wlt_journal_append(jr, &ch, &e);
         if (r != WL_OK) fprintf(stderr, "append: %s\n", e.message);
         CHECK(r == WL_OK);
@@ -258,7 +276,7 @@ static size_t job_chunks(const job *j) { return (j->rows + j->meta.chunk_rows - 
 static void write_job(const job *j, const char *path)
 {
     wl_wlt_journal *jr = NULL;
-    wl_wlt_error e = {0, ""};
+    wl_io_error e = {0, ""};
     size_t done = 99;
     CHECK(wl_wlt_journal_open(path, &j->meta, 0, &jr, &done, &e) == WL_OK);
     CHECK(done == 0);
@@ -285,7 +303,7 @@ static void test_round_trip(void)
     CHECK(data != NULL);
     if (!data) return;
     wl_wlt_view v;
-    wl_wlt_error e = {0, ""};
+    wl_io_error e = {0, ""};
     wl_result r = wl_wlt_parse(data, size, &v, &e);
     if (r != WL_OK) fprintf(stderr, "parse: %s\n", e.message);
     CHECK(r == WL_OK);
@@ -372,7 +390,7 @@ static void test_resume(void)
 {
     job j;
     job_make(&j, 4, 31, 9, 16, 20, 9);
-    char one[600], two[600], partial[700], tmp[700];
+    char one[600], two[600], partial[700];
     path_in(one, sizeof one, "one.wlt");
     path_in(two, sizeof two, "two.wlt");
     snprintf(partial, sizeof partial, "%s.partial", two);
@@ -382,7 +400,7 @@ static void test_resume(void)
 
     size_t chunks = job_chunks(&j), half = chunks / 2;
     wl_wlt_journal *jr = NULL;
-    wl_wlt_error e = {0, ""};
+    wl_io_error e = {0, ""};
     size_t done = 0;
     CHECK(wl_wlt_journal_open(two, &j.meta, 1, &jr, &done, &e) == WL_OK); /* nothing to resume */
     CHECK(done == 0);
@@ -394,7 +412,7 @@ static void test_resume(void)
     FILE *f = fopen(partial, "ab");
     CHECK(f != NULL);
     if (f) {
-        fwrite("WLJC\x14\x00\x00\x00garbage", 1, 15, f);
+        fwrite("WLJR\x14\x00\x00\x00garbage", 1, 15, f);
         fclose(f);
     }
     /* another job's parameters must not resume this journal */
@@ -407,8 +425,7 @@ static void test_resume(void)
     job_append(jr, &j, half, chunks);
     CHECK(wl_wlt_journal_finish(jr, &e) == WL_OK);
     CHECK(!file_exists(partial));
-    snprintf(tmp, sizeof tmp, "%s.tmp-%ld", two, (long)getpid());
-    CHECK(!file_exists(tmp));
+    CHECK(!temporary_left(two));
     size_t sa = 0, sb = 0;
     uint8_t *a = wl_test_read_file(one, &sa), *b = wl_test_read_file(two, &sb);
     CHECK(a && b && sa == sb && memcmp(a, b, sa) == 0);
@@ -434,8 +451,9 @@ static void test_resume(void)
 
 /* A journal is a file like any other: a record whose checksums are right but whose values are
  * not is refused on resume, and finite importances that sum past a float fail the finish, which
- * then leaves no file (fuzz_journal found the first). Records: 24-byte header (payload CRC at 16,
- * header CRC at 20), then 28 bytes per row, indices, values, importance (N doubles, 8-aligned). */
+ * then leaves no file (fuzz_journal found the first). Records (lib/io/journal.c): 24-byte header
+ * (payload CRC at 16, header CRC at 20), then 28 bytes per row, indices, values, importance (N
+ * doubles, 8-aligned). */
 static void resign(uint8_t *rec, size_t payload_bytes)
 {
     uint32_t c = wl_crc32(0, rec + 24, payload_bytes);
@@ -448,12 +466,12 @@ static void test_resume_tampered(void)
 {
     job j;
     job_make(&j, 1, 2, 2, 4, 4, 5); /* N = 6; every pixel one row here or none */
-    char path[600], partial[700], tmp[700];
+    char path[600], partial[700];
     path_in(path, sizeof path, "tampered.wlt");
     snprintf(partial, sizeof partial, "%s.partial", path);
     remove(path);
     wl_wlt_journal *jr = NULL;
-    wl_wlt_error e = {0, ""};
+    wl_io_error e = {0, ""};
     size_t done = 0;
     CHECK(wl_wlt_journal_open(path, &j.meta, 0, &jr, &done, &e) == WL_OK);
     job_append(jr, &j, 0, job_chunks(&j));
@@ -462,7 +480,7 @@ static void test_resume_tampered(void)
     uint8_t *good = wl_test_read_file(partial, &size), *b = malloc(size);
     size_t nnz = 0;
     for (size_t r = 0; r < j.rows && r < 4; r++) nnz += j.nnz[r];
-    const size_t rows = j.rows < 4 ? j.rows : 4, rec = 1024;
+    const size_t rows = j.rows < 4 ? j.rows : 4, rec = WL_JOURNAL_HEADER_BYTES(WL_WLT_META_BYTES);
     size_t imp_at = rec + 24 + ((28 * rows + 6 * nnz + 7) / 8 * 8);
     size_t payload = imp_at - rec - 24 + 8 * 6;
     static const struct { int what; const char *words; } cases[] = {
@@ -497,8 +515,7 @@ static void test_resume_tampered(void)
         CHECK(wl_wlt_journal_finish(jr, &e) == WL_ERROR_BAD_DATA);
         CHECK(strstr(e.message, "importance 0 overflows a float") != NULL);
     }
-    snprintf(tmp, sizeof tmp, "%s.tmp-%ld", path, (long)getpid());
-    CHECK(!file_exists(path) && !file_exists(tmp));
+    CHECK(!file_exists(path) && !temporary_left(path));
     remove(partial);
     free(b);
     free(good);
@@ -507,20 +524,12 @@ static void test_resume_tampered(void)
 
 /* ---- the loader refuses bad files ------------------------------------------------------------- */
 
-static void fix_header_crc(uint8_t *b)
+/* A field of the META section (lib/formats/wlt.c: M_*), in a copy of a good file. */
+static size_t meta_at(const uint8_t *b, size_t size, size_t field)
 {
-    uint32_t c = wl_crc32(0, b, WL_WLT_HEADER_BYTES - 4);
-    memcpy(b + WL_WLT_HEADER_BYTES - 4, &c, 4);
-}
-
-static void fix_section_crc(uint8_t *b, unsigned s)
-{
-    uint64_t off, bytes;
-    memcpy(&off, b + 640 + 24 * s, 8);
-    memcpy(&bytes, b + 640 + 24 * s + 8, 8);
-    uint32_t c = wl_crc32(0, b + off, (size_t)bytes);
-    memcpy(b + 640 + 24 * s + 16, &c, 4);
-    fix_header_crc(b);
+    size_t at = wl_test_section(b, size, "META", NULL);
+    CHECK(at != WL_TEST_NO_SECTION);
+    return at + field;
 }
 
 /* Loads bytes from a file and expects code with a message containing want and the path. */
@@ -567,7 +576,7 @@ static void test_rejects(wl_context ctx)
     wl_transport_release(t);
 
     wl_wlt_view v;
-    wl_wlt_error e;
+    wl_io_error e;
     CHECK(wl_wlt_parse(good, size, &v, &e) == WL_OK);
     /* a flipped byte anywhere in a section is caught by its checksum */
     for (unsigned s = 0; s < WL_WLT_SECTIONS; s++) {
@@ -577,36 +586,41 @@ static void test_rejects(wl_context ctx)
             size_t at = (size_t)v.sec_offset[s] + (size_t)(v.sec_bytes[s] * (2 * k + 1) / 6);
             b[at] ^= 0x10;
             char want[64];
-            snprintf(want, sizeof want, "section %s: checksum", wl_wlt_section_name(s));
+            snprintf(want, sizeof want, "checksum mismatch");
             expect_load(ctx, b, size, WL_ERROR_BAD_DATA, want, __LINE__);
         }
     }
     memcpy(b, good, size);
     b[20] ^= 1;
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "header checksum", __LINE__);
+    memcpy(b, good, size);
+    b[meta_at(b, size, 40)] ^= 1; /* the dense divisor */
+    expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "section META: checksum", __LINE__);
     /* truncation at many lengths, and trailing garbage */
     for (size_t cut = 0; cut < size; cut += 1 + size / 97)
-        expect_load(ctx, good, cut, WL_ERROR_BAD_DATA, cut < 1024 ? "shorter than" : NULL,
-                    __LINE__);
+        expect_load(ctx, good, cut, WL_ERROR_BAD_DATA, cut < 36 ? "too short" : NULL, __LINE__);
     expect_load(ctx, good, size - 1, WL_ERROR_BAD_DATA, "truncated", __LINE__);
     uint8_t *longer = calloc(1, size + 64);
     memcpy(longer, good, size);
-    expect_load(ctx, longer, size + 64, WL_ERROR_BAD_DATA, "follow the last section", __LINE__);
+    expect_load(ctx, longer, size + 64, WL_ERROR_BAD_DATA, "truncated or extended", __LINE__);
     free(longer);
     /* an older or newer version, a foreign file, a journal */
     memcpy(b, good, size);
-    b[4] = 3;
-    fix_header_crc(b);
-    expect_load(ctx, b, size, WL_ERROR_UNSUPPORTED, "version 3", __LINE__);
+    b[8] = 4;
+    wl_test_reseal(b, size);
+    expect_load(ctx, b, size, WL_ERROR_UNSUPPORTED, "version 4", __LINE__);
     memcpy(b, good, size);
-    b[4] = 1;
-    fix_header_crc(b);
+    b[8] = 1;
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_UNSUPPORTED, "version 1", __LINE__);
+    memcpy(b, good, size); /* a version-2 file, from before the container */
+    memcpy(b, "WLT1\x02\0\0\0", 8);
+    expect_load(ctx, b, size, WL_ERROR_UNSUPPORTED, "format version 2 (written by an older", __LINE__);
     memcpy(b, good, size);
     memcpy(b, "RIFF", 4);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "not a wavelight transport", __LINE__);
     memcpy(b, good, size);
-    memcpy(b, "WLTJ", 4);
+    memcpy(b, WL_JOURNAL_MAGIC, 8);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "unfinished", __LINE__);
 
     /* corruptions with valid checksums: the structural checks must catch them */
@@ -614,17 +628,17 @@ static void test_rejects(wl_context ctx)
     memcpy(b, good, size);
     uint32_t big = 100000;
     memcpy(b + roff + 24 * 5, &big, 4);
-    fix_section_crc(b, WL_WLT_SEC_ROWS);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "out of range", __LINE__);
     memcpy(b, good, size);
     float neg = -0.5f;
     memcpy(b + roff + 24 * 2 + 16, &neg, 4);
-    fix_section_crc(b, WL_WLT_SEC_ROWS);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "coverage", __LINE__);
     memcpy(b, good, size);
     uint32_t rowcount = 1000;
     memcpy(b + v.sec_offset[WL_WLT_SEC_PIXELS] + 8 * 7 + 4, &rowcount, 4);
-    fix_section_crc(b, WL_WLT_SEC_PIXELS);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "pixel 7", __LINE__);
     /* tile 0's second column descriptor made equal to the first's: not monotonic */
     wl_wlt_tile tl;
@@ -644,7 +658,7 @@ static void test_rejects(wl_context ctx)
     uint32_t d0;
     memcpy(&d0, b + dat, 4);
     memcpy(b + dat + 4, &d0, 4);
-    fix_section_crc(b, WL_WLT_SEC_BLOCKS);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "not monotonic", __LINE__);
     /* a slab (the last column's end) pointing past the tile's payload */
     memcpy(b, good, size);
@@ -652,13 +666,13 @@ static void test_rejects(wl_context ctx)
     memcpy(&past, b + dat + 4 * (size_t)(tl.columns - 1), 4);
     past += 8;
     memcpy(b + dat + 4 * (size_t)(tl.columns - 1), &past, 4);
-    fix_section_crc(b, WL_WLT_SEC_BLOCKS);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "past", __LINE__);
     /* the tile directory claiming more payload than the section holds */
     memcpy(b, good, size);
     uint32_t words = (uint32_t)(v.sec_bytes[WL_WLT_SEC_BLOCKS] / 4);
     memcpy(b + v.sec_offset[WL_WLT_SEC_TILES] + 16 * (v.tiles - 1) + 12, &words, 4);
-    fix_section_crc(b, WL_WLT_SEC_TILES);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "tile", __LINE__);
     /* dense and sparse flags that contradict the stored data */
     memcpy(b, good, size);
@@ -666,37 +680,37 @@ static void test_rejects(wl_context ctx)
     memcpy(&w, b + dat + 4 * (size_t)first_sparse, 4);
     w |= WL_WLT_DENSE_FLAG;
     memcpy(b + dat + 4 * (size_t)first_sparse, &w, 4);
-    fix_section_crc(b, WL_WLT_SEC_BLOCKS);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "flagged dense but its slab", __LINE__);
     memcpy(b, good, size);
     memcpy(&w, b + dat + 4 * (size_t)first_dense, 4);
     w &= ~WL_WLT_DENSE_FLAG;
     memcpy(b + dat + 4 * (size_t)first_dense, &w, 4);
-    fix_section_crc(b, WL_WLT_SEC_BLOCKS);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "flagged sparse", __LINE__);
     /* a dense slab emptied below the break-even must have been sparse */
     memcpy(b, good, size);
     memset(b + pat + 4 * (size_t)fd_begin, 0, tl.slab_halves * 2);
     b[pat + 4 * (size_t)fd_begin] = 1; /* one entry: 1 x D <= rows */
-    fix_section_crc(b, WL_WLT_SEC_BLOCKS);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "it must be sparse", __LINE__);
     memcpy(b, good, size);
     uint16_t inf = 0x7c00;
     memcpy(b + pat + 4 * (size_t)fd_begin + 2, &inf, 2);
-    fix_section_crc(b, WL_WLT_SEC_BLOCKS);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "non-finite", __LINE__);
     memcpy(b, good, size);
     b[pat + 4 * (size_t)fs_begin + 2] = 200; /* a sparse entry's row past the tile */
-    fix_section_crc(b, WL_WLT_SEC_BLOCKS);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "row 200", __LINE__);
     memcpy(b, good, size);
     memcpy(b + pat + 4 * (size_t)fs_begin, &inf, 2);
-    fix_section_crc(b, WL_WLT_SEC_BLOCKS);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "non-finite", __LINE__);
     memcpy(b, good, size);
     uint16_t col = 0xffff;
     memcpy(b + boff, &col, 2);
-    fix_section_crc(b, WL_WLT_SEC_BLOCKS);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "out of range or not ascending", __LINE__);
     /* a value in the padding rows of the last tile's slab (it has fewer rows than 16) */
     wl_wlt_tile last;
@@ -709,29 +723,29 @@ static void test_rejects(wl_context ctx)
         uint16_t one = 0x3c00;
         memcpy(b + (size_t)(last.payload - good) + 4 * (size_t)bg + 2 * (size_t)(last.slab_halves - 1),
                &one, 2);
-        fix_section_crc(b, WL_WLT_SEC_BLOCKS);
+        wl_test_reseal(b, size);
         expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "padding row", __LINE__);
         break;
     }
     /* a header dense divisor out of range */
     memcpy(b, good, size);
-    memset(b + 92, 0, 4);
-    fix_header_crc(b);
+    memset(b + meta_at(b, size, 40), 0, 4);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "dense divisor 0", __LINE__);
     memcpy(b, good, size);
     uint64_t badoff = 8;
     memcpy(b + v.sec_offset[WL_WLT_SEC_TILES] + 16, &badoff, 8);
-    fix_section_crc(b, WL_WLT_SEC_TILES);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "tile 1: block at 8", __LINE__);
     memcpy(b, good, size);
     uint64_t misaligned = v.sec_offset[WL_WLT_SEC_PIXELS] + 4;
-    memcpy(b + 640 + 24 * WL_WLT_SEC_PIXELS, &misaligned, 8);
-    fix_header_crc(b);
+    memcpy(b + wl_test_section_entry(b, size, "PIXL") + 8, &misaligned, 8);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "aligned", __LINE__);
     memcpy(b, good, size);
     uint32_t tiles_wrong = v.tiles + 1;
-    memcpy(b + 32, &tiles_wrong, 4);
-    fix_header_crc(b);
+    memcpy(b + meta_at(b, size, 20), &tiles_wrong, 4);
+    wl_test_reseal(b, size);
     expect_load(ctx, b, size, WL_ERROR_BAD_DATA, "tile count", __LINE__);
     /* a missing file */
     path_in(path, sizeof path, "missing.wlt");

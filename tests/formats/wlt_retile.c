@@ -33,7 +33,7 @@ int main(int argc, char **argv)
     close(fd);
     if (data == MAP_FAILED) return fail(in, "cannot map");
     wl_wlt_view v;
-    wl_wlt_error e = {0, ""};
+    wl_io_error e = {0, ""};
     if (wl_wlt_parse(data, (size_t)st.st_size, &v, &e) != WL_OK) return fail(in, e.message);
 
     wl_wlt_meta m = v.meta;

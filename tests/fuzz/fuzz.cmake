@@ -4,9 +4,9 @@
 # UBSan in the sanitizer build). With -DWL_FUZZ=ON (clang, tools/fuzz.sh): fuzz_T, the libFuzzer
 # binary, the whole library instrumented for coverage and built with ASan + UBSan.
 set(_wl_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/fuzz)
-# target -> how it links: "internal" (the library's objects: lib/*.h entry points), "scene" (the
-# library's and the scene reader's objects), "public" (the shared library).
-set(_wl_fuzz_targets wlt:internal journal:internal sh:internal miss:internal scene:public mesh:scene
+# target -> how it links: "formats" (the I/O layer and the format parsers alone: no OpenCL, no
+# device), "scene" (the library's and the scene reader's objects), "public" (the shared library).
+set(_wl_fuzz_targets wlt:formats journal:formats sh:formats miss:formats scene:public mesh:scene
   env:public)
 
 function(_wl_fuzz_link target how)
@@ -14,6 +14,8 @@ function(_wl_fuzz_link target how)
     ${PROJECT_SOURCE_DIR}/include)
   if(how STREQUAL "public")
     target_link_libraries(${target} PRIVATE wavelight::wavelight m)
+  elseif(how STREQUAL "formats")
+    wl_link_formats(${target})
   else()
     wl_link_internals(${target})
     if(how STREQUAL "scene")

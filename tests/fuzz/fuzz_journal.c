@@ -27,7 +27,8 @@ static wl_wlt_meta job(void)
 }
 
 /* Records are magic, u32 rows, u64 bytes, u32 payload CRC, u32 CRC of the first 20 bytes, then
- * the payload: recomputing both CRCs lets mutations reach the checks behind them. */
+ * the payload (lib/io/journal.c): recomputing both CRCs lets mutations reach the checks behind
+ * them. */
 static void fix_records(uint8_t *b, size_t size)
 {
     for (size_t at = 0; at + 24 <= size;) {
@@ -51,13 +52,13 @@ static void no_temporaries(void)
 
 static void resume(const uint8_t *records, size_t size)
 {
-    static uint8_t header[WL_WLT_HEADER_BYTES];
+    static uint8_t header[WL_JOURNAL_HEADER_BYTES(WL_WLT_META_BYTES)];
     static int have_header;
     char path[600], jpath[640];
     snprintf(path, sizeof path, "%s/j.wlt", fuzz_dir());
     snprintf(jpath, sizeof jpath, "%s.partial", path);
     const wl_wlt_meta meta = job();
-    wl_wlt_error e;
+    wl_io_error e;
     wl_wlt_journal *j;
     if (!have_header) { /* the job's own journal header, as a fresh journal writes it */
         if (wl_wlt_journal_open(path, &meta, 0, &j, NULL, &e) != WL_OK) abort();

@@ -2,16 +2,17 @@
  * either fails with a code and a message, or yields a camera whose rays are finite and start
  * where Embree accepts them, and masks inside the input. Replayed over tests/fuzz/corpus/miss. */
 #include "fuzz_common.h"
+#include "container_edit.h"
 
 #include <math.h>
 
 #include "io/bytes.h"
-#include "precompute/precompute_internal.h"
+#include "formats/miss.h"
 
 static void parse_and_walk(const uint8_t *d, size_t size)
 {
     wl_miss_view v;
-    wl_wlt_error e;
+    wl_io_error e;
     e.message[0] = 0;
     wl_result r = wl_miss_parse(d, size, &v, &e);
     if (r != WL_OK) {
@@ -30,14 +31,11 @@ static void parse_and_walk(const uint8_t *d, size_t size)
     }
 }
 
-/* The checksum is the file's last 4 bytes, over everything before them. */
-static void fix_checksum(uint8_t *b, size_t size)
-{
-    if (size >= 4) wl_put32(b, size - 4, wl_crc32(0, b, size - 4));
-}
-
+/* Checksums would stop almost every mutation at the first check; resealing (every section's CRC
+ * and the header's, tests/support/container_edit.h) lets the fuzzer reach the structural checks,
+ * which are what guard against crafted files. */
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    fuzz_as_is_and_fixed(data, size, parse_and_walk, fix_checksum);
+    fuzz_as_is_and_fixed(data, size, parse_and_walk, wl_test_reseal);
     return 0;
 }

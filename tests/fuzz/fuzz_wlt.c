@@ -2,6 +2,7 @@
  * or yields a view whose every access the relight kernel makes stays inside the input. The same
  * function is replayed over tests/fuzz/corpus/wlt by tests/fuzz/replay.c in ctest. */
 #include "fuzz_common.h"
+#include "container_edit.h"
 #include "formats/wlt.h"
 
 
@@ -49,7 +50,7 @@ static uint64_t walk(const wl_wlt_view *v)
 static void parse_and_walk(const uint8_t *data, size_t size)
 {
     wl_wlt_view v;
-    wl_wlt_error e;
+    wl_io_error e;
     e.message[0] = 0;
     wl_result r = wl_wlt_parse(data, size, &v, &e);
     if (r != WL_OK && (e.code != r || !e.message[0])) __builtin_trap(); /* a failure says why */
@@ -59,25 +60,11 @@ static void parse_and_walk(const uint8_t *data, size_t size)
     }
 }
 
-/* Checksums would stop almost every mutation at the first check; recomputing them lets the
- * fuzzer reach the structural checks, which are what guard against crafted files. */
-static void fix_checksums(uint8_t *b, size_t size)
-{
-    if (size < WL_WLT_HEADER_BYTES) return;
-    for (unsigned s = 0; s < WL_WLT_SECTIONS; s++) {
-        uint64_t off, bytes;
-        memcpy(&off, b + 640 + 24 * s, 8);
-        memcpy(&bytes, b + 640 + 24 * s + 8, 8);
-        if (off > size || bytes > size - off) continue;
-        uint32_t c = wl_crc32(0, b + off, (size_t)bytes);
-        memcpy(b + 640 + 24 * s + 16, &c, 4);
-    }
-    uint32_t c = wl_crc32(0, b, WL_WLT_HEADER_BYTES - 4);
-    memcpy(b + WL_WLT_HEADER_BYTES - 4, &c, 4);
-}
-
+/* Checksums would stop almost every mutation at the first check; resealing (every section's CRC
+ * and the header's, tests/support/container_edit.h) lets the fuzzer reach the structural checks,
+ * which are what guard against crafted files. */
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    fuzz_as_is_and_fixed(data, size, parse_and_walk, fix_checksums);
+    fuzz_as_is_and_fixed(data, size, parse_and_walk, wl_test_reseal);
     return 0;
 }

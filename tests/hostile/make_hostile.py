@@ -11,7 +11,9 @@ Standard library only, so that it runs on any Python 3."""
 import os
 import struct
 import sys
-import zlib
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+import wlcontainer  # noqa: E402
 
 
 def write(out, name, data):
@@ -124,13 +126,15 @@ def beside_transport(out, wlt):
     # 6. A .sh beside a valid .wlt whose K = 0xFFFFFFFF made the square test spin forever.
     write(out, "k.wlt", transport)
     write(out, "k.wlt.miss", bytes(miss))
-    sh = b"WLSHROWS" + struct.pack("<III", 1, 0x80, 0xFFFFFFFF) + b"\0" * 104
-    write(out, "k.wlt.sh", sh + struct.pack("<I", zlib.crc32(sh)))
-    # 7. A .miss whose camera holds a NaN (to_world[0]), with a valid checksum.
+    # The .sh container (lib/formats/sht.c): META (u32 K first), no rows.
+    meta = struct.pack("<I", 0xFFFFFFFF) + b"\0" * 60
+    write(out, "k.wlt.sh", wlcontainer.build("WLSHROWS", 2, [("META", meta), ("ALBD", b""),
+                                                             ("COEF", b"")]))
+    # 7. A .miss whose camera holds a NaN (to_world[0], at byte 24 of META), with valid checksums.
     write(out, "nan.wlt", transport)
-    struct.pack_into("<d", miss, 32, float("nan"))
-    struct.pack_into("<I", miss, len(miss) - 4, zlib.crc32(bytes(miss[:-4])))
-    write(out, "nan.wlt.miss", bytes(miss))
+    meta_at = wlcontainer.sections(miss)["META"][0]
+    struct.pack_into("<d", miss, meta_at + 24, float("nan"))
+    write(out, "nan.wlt.miss", bytes(wlcontainer.reseal(miss)))
 
 
 def main():

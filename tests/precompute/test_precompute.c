@@ -11,8 +11,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "container_edit.h"
 #include "test_capture.h"
 #include "wl_test.h"
+#include "formats/miss.h"
 #include "formats/wlt.h"
 
 #define PI 3.14159265358979323846
@@ -159,7 +161,7 @@ static void test_constant_plane(void)
     size_t bytes = 0;
     uint8_t *file = wl_test_read_file(out, &bytes);
     wl_wlt_view v;
-    wl_wlt_error err = {0, ""};
+    wl_io_error err = {0, ""};
     CHECK(file && wl_wlt_parse(file, bytes, &v, &err) == WL_OK);
     if (file && err.code == WL_OK) {
         CHECK(v.rows == 64 && v.meta.n == n && v.meta.width == 8 && v.meta.mode == WL_TRANSPORT_IMAGE);
@@ -251,37 +253,41 @@ static void test_closed_box(void)
 /* A small plane whose edges cross pixels: each row's coverage is (samples that hit) / S^2, the
  * ".miss" file names exactly the samples that missed, and reference = rows + background. */
 /* A .miss whose checksum is right but whose content is not (docs/RELIABILITY.md): each refused
- * naming the file and the field, before any ray is made from it. */
+ * naming the file and the field, before any ray is made from it. A corruption that the checksums
+ * see is the corrupt-every-byte test's (tests/formats/test_formats.c). */
 static void miss_refusals(wl_environment env, const char *miss, unsigned W)
 {
     size_t size;
     uint8_t *good = wl_test_read_file(miss, &size), *m = malloc(size);
     char bad[1400];
     snprintf(bad, sizeof bad, "%s.bad", miss);
+    /* offsets in META (lib/formats/miss.c): u32 width, height, S at 8; the camera from 24 */
+    const size_t meta = wl_test_section(good, size, "META", NULL),
+                 mask = wl_test_section(good, size, "MASK", NULL);
+    CHECK(meta != WL_TEST_NO_SECTION && mask != WL_TEST_NO_SECTION);
     static const struct { size_t at; double v; const char *words; } cases[] = {
-        {32, NAN, "camera-to-world entry 0 is not finite"},   /* to_world[0] */
-        {32 + 8 * 3, 1e300, "camera position"},               /* to_world[3]: translation x */
-        {32 + 8 * 16, 4.0, "field of view 4 rad"},            /* fov_x */
-        {32 + 8 * 17, -1.0, "near_clip -1"},                  /* near_clip */
-        {32 + 8 * 19, INFINITY, "principal point offset x"},  /* principal offset x */
+        {24, NAN, "camera-to-world entry 0 is not finite"},   /* to_world[0] */
+        {24 + 8 * 3, 1e300, "camera position"},               /* to_world[3]: translation x */
+        {24 + 8 * 16, 4.0, "field of view 4 rad"},            /* fov_x */
+        {24 + 8 * 17, -1.0, "near_clip -1"},                  /* near_clip */
+        {24 + 8 * 19, INFINITY, "principal point offset x"},  /* principal offset x */
     };
     float img[64 * 3];
     for (size_t i = 0; i < sizeof cases / sizeof cases[0] + 2; i++) {
         memcpy(m, good, size);
         const char *words;
         if (i < sizeof cases / sizeof cases[0]) {
-            memcpy(m + cases[i].at, &cases[i].v, 8);
+            memcpy(m + meta + cases[i].at, &cases[i].v, 8);
             words = cases[i].words;
         } else if (i == sizeof cases / sizeof cases[0]) {
             uint32_t S = 9;
-            memcpy(m + 20, &S, 4);
+            memcpy(m + meta + 8, &S, 4);
             words = "9 samples per pixel edge";
         } else {
-            m[256 + 7] = 0x80; /* pixel 0, sample 63 of S^2 */
+            m[mask + 7] = 0x80; /* pixel 0, sample 63 of S^2 */
             words = "a miss bit past the";
         }
-        uint32_t crc = wl_crc32(0, m, size - 4);
-        memcpy(m + size - 4, &crc, 4);
+        wl_test_reseal(m, size);
         FILE *f = fopen(bad, "wb");
         CHECK(f && fwrite(m, 1, size, f) == size);
         if (f) fclose(f);
@@ -311,7 +317,10 @@ static void test_silhouette(void)
     CHECK_OK(ctx, wl_precompute(s, out, &o, NULL));
     size_t mbytes = 0;
     uint8_t *mf = wl_test_read_file(miss, &mbytes);
-    CHECK(mf && mbytes == 256 + 64 * 8 + 4 && memcmp(mf, "WLMISS01", 8) == 0);
+    wl_miss_view mv;
+    wl_io_error me;
+    CHECK(mf && wl_miss_parse(mf, mbytes, &mv, &me) == WL_OK && mv.width == W && mv.height == W &&
+          mv.S == S);
     unsigned partial = 0, empty = 0;
     size_t r = 0;
     for (unsigned y = 0; y < W; y++)
@@ -329,7 +338,7 @@ static void test_silhouette(void)
                     mask |= 1ull << j;
             }
             uint64_t got = 0;
-            if (mf) memcpy(&got, mf + 256 + 8 * (y * W + x), 8);
+            if (mf && mv.masks) memcpy(&got, mv.masks + 8 * (y * W + x), 8);
             CHECK(got == mask);
             uint32_t p = y * W + x;
             /* Rows come in 16 x 16 blocks; an 8 x 8 film is one block, so row-major. */
@@ -396,7 +405,7 @@ static void test_silhouette(void)
         if (c.info[k].coverage == 1.0f) continue;
         uint32_t p = c.info[k].pixel;
         uint64_t mask = 0;
-        if (mf) memcpy(&mask, mf + 256 + 8 * p, 8);
+        if (mf && mv.masks) memcpy(&mask, mv.masks + 8 * p, 8);
         unsigned hits = 0;
         for (unsigned j = 0; j < S * S; j++) hits += !(mask >> j & 1);
         for (size_t t = 0; t < N; t++)

@@ -12,6 +12,8 @@
 
 #include "test_capture.h"
 #include "wl_test.h"
+#include "formats/sht.h"
+#include "formats/wlt.h"
 
 #define U (1.0 / 16777216.0) /* 2^-24 */
 
@@ -58,15 +60,17 @@ static wl_precompute_options opts(unsigned n, unsigned S, unsigned K, capture *c
     return o;
 }
 
-/* The documented layout (docs/TRANSPORT.md): 128-byte header, rows x 3 albedo, then the rows x K
- * coefficients at the next multiple of 64. */
-static const float *sh_coefficients(const uint8_t *b, size_t size, uint64_t *rows, uint32_t *K)
+/* The coefficients through the format's own parser (lib/formats/sht.c, no device). */
+static const float *sh_coefficients(const uint8_t *b, size_t size, uint64_t *rows, uint32_t *K,
+                                    const float **albedo)
 {
-    if (size < 128) return NULL;
-    memcpy(K, b + 16, 4);
-    memcpy(rows, b + 40, 8);
-    size_t at = (128 + 12 * (size_t)*rows + 63) / 64 * 64;
-    return size == at + 4 * (size_t)*rows * *K ? (const float *)(b + at) : NULL;
+    wl_sht_view v;
+    wl_io_error e;
+    if (wl_sht_parse(b, size, &v, &e) != WL_OK) return NULL;
+    *rows = v.meta.rows;
+    *K = v.meta.K;
+    if (albedo) *albedo = v.albedo;
+    return v.coef;
 }
 
 /* ---- The file holds the projection of the traced rows ------------------------------------- */
@@ -86,7 +90,8 @@ static void test_projection_of_traced_rows(void)
     uint8_t *b = wl_test_read_file(shp, &size);
     uint64_t rows = 0;
     uint32_t k = 0;
-    const float *got = b ? sh_coefficients(b, size, &rows, &k) : NULL;
+    const float *alb = NULL;
+    const float *got = b ? sh_coefficients(b, size, &rows, &k, &alb) : NULL;
     CHECK(got && rows == c.rows && k == K && c.rows > 0);
     if (got && rows == c.rows) {
         const size_t N = c.N;
@@ -98,7 +103,6 @@ static void test_projection_of_traced_rows(void)
                     wl_cube_texel_dir(n, f, i, j, 0.5, 0.5, d);
                     CHECK_OK(NULL, wl_sh_eval(7, d, y + (((size_t)f * n + j) * n + i) * K));
                 }
-        const float *alb = (const float *)(b + 128);
         int bad = 0, albedo_ok = 1;
         double worst = 0;
         for (size_t r = 0; r < rows; r++) {
@@ -167,13 +171,13 @@ static int stop_progress(void *user, uint64_t done, uint64_t total)
     return done >= ((stopper *)user)->stop_at;
 }
 
-/* Cuts a .wlt journal after its first `keep` records ({"WLJC", u32 rows, u64 payload bytes, u32,
- * u32} + payload, after the 1024-byte header; docs/TRANSPORT.md). */
+/* Cuts a .wlt journal after its first `keep` records ({"WLJR", u32 rows, u64 payload bytes, u32,
+ * u32} + payload, after the journal's header; lib/io/journal.c, docs/FORMATS.md). */
 static void cut_wlt_journal(const char *part, int keep)
 {
     size_t size = 0;
     uint8_t *b = wl_test_read_file(part, &size);
-    size_t at = 1024;
+    size_t at = WL_JOURNAL_HEADER_BYTES(WL_WLT_META_BYTES);
     for (int k = 0; b && k < keep && at + 24 <= size; k++) {
         uint64_t bytes;
         memcpy(&bytes, b + at + 8, 8);

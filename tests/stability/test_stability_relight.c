@@ -175,7 +175,7 @@ static void stored_read(const char *path, stored *out)
     size_t size = 0;
     uint8_t *b = wl_test_read_file(path, &size);
     wl_wlt_view v;
-    wl_wlt_error e;
+    wl_io_error e;
     CHECK(b && wl_wlt_parse(b, size, &v, &e) == WL_OK);
     memset(out, 0, sizeof *out);
     out->rows = (size_t)v.rows;

@@ -62,7 +62,7 @@ target_link_libraries(wavelight PRIVATE wavelight_scene PkgConfig::EXPAT PkgConf
 # only they see Embree's headers.
 find_package(embree 3 CONFIG REQUIRED)
 add_library(wavelight_precompute OBJECT trace/rays.c trace/sampling.c trace/reference.c
-  precompute/precompute.c formats/ply_write.c double_product/vertex_view.c)
+  precompute/precompute.c precompute/outputs.c formats/ply_write.c double_product/vertex_view.c)
 target_include_directories(wavelight_precompute PRIVATE ${PROJECT_SOURCE_DIR}/include
   ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(wavelight_precompute PRIVATE CL_TARGET_OPENCL_VERSION=120)

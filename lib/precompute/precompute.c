@@ -10,10 +10,9 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "formats/miss.h"
 #include "trace/rays.h"
 #include "trace/sampling.h"
-#include "double_product/sh_transport.h"
+#include "precompute/output.h"
 #include "core/wl_internal.h"
 #include "formats/wlt.h"
 
@@ -582,25 +581,6 @@ static wl_result chunk_status(const job *jb)
 
 /* ---- Side files ----------------------------------------------------------------------------- */
 
-/* The ".miss" file (lib/formats/miss.h): the camera and, per pixel, which samples missed. */
-static wl_result write_miss(const job *jb, const char *path, uint64_t hash)
-{
-    wl_miss_view v = {jb->width, jb->height, jb->S, hash, jb->s->camera, (const uint8_t *)jb->miss};
-    wl_io_error e;
-    if (wl_miss_write(path, &v, &e) != WL_OK) return wl_fail(jb->s->ctx, e.code, "%s", e.message);
-    return WL_OK;
-}
-
-static char *with_suffix(const char *path, const char *suffix)
-{
-    size_t a = strlen(path), b = strlen(suffix);
-    char *s = malloc(a + b + 1);
-    if (!s) return NULL;
-    memcpy(s, path, a);
-    memcpy(s + a, suffix, b + 1);
-    return s;
-}
-
 /* ---- The run -------------------------------------------------------------------------------- */
 
 static void fill_meta(const job *jb, const wl_precompute_options *o, uint64_t hash,
@@ -662,9 +642,7 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
     if (r == WL_OK && out_path && strlen(out_path) + 16 > 4096)
         r = wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "output path too long");
     uint64_t hash = 0;
-    wl_wlt_writer w = NULL;
-    size_t done = 0;
-    /* Two chunks: the workers trace one while this thread encodes the other. */
+    /* Two chunks: the workers trace one while this thread hands the other to the outputs. */
     chunk_task tasks[2];
     memset(tasks, 0, sizeof tasks);
     if (r == WL_OK) {
@@ -677,34 +655,31 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
                             "out of host memory for chunks of %u rows", o.chunk_rows);
         }
     }
-    if (r == WL_OK && out_path) {
-        wl_wlt_meta meta;
-        fill_meta(&jb, &o, hash, &meta);
-        r = wl_wlt_writer_open(ctx, out_path, &meta, o.resume, &w, &done);
-        if (r == WL_OK && done > jb.total_rows)
-            r = wl_fail(ctx, WL_ERROR_BAD_DATA, "%s.partial holds %zu rows, the job has %llu",
-                        out_path, done, (unsigned long long)jb.total_rows);
+    /* The outputs the job wants (lib/precompute/outputs.c), the primary (.wlt) first: the others
+     * keep at most the rows it kept, and the first row traced is the fewest any of them holds. */
+    wl_wlt_meta meta;
+    fill_meta(&jb, &o, hash, &meta);
+    const wl_output_job oj = {ctx, s, out_path, jb.mode, jb.n, jb.width, jb.height, jb.S,
+                              o.chunk_rows, o.sh_terms, jb.total_rows, hash, o.resume, &meta,
+                              jb.miss};
+    wl_output *outs = calloc(wl_transport_output_count, sizeof *outs);
+    unsigned nout = 0;
+    if (r == WL_OK && !outs) r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+    uint64_t start = jb.total_rows;
+    for (unsigned k = 0; r == WL_OK && k < wl_transport_output_count; k++) {
+        const wl_output_ops *ops = wl_transport_outputs[k];
+        if (!ops->wanted(&oj)) continue;
+        wl_output *out = &outs[nout++];
+        out->ops = ops;
+        r = ops->open(out, &oj, nout > 1 ? outs[0].rows_done : jb.total_rows);
+        if (r == WL_OK && out->rows_done != WL_OUTPUT_NO_ROWS && out->rows_done < start)
+            start = out->rows_done;
     }
-    st.rows_resumed = done;
-    /* The SH companion (out_path + ".sh") journals beside the .wlt, each chunk before the .wlt's:
-     * it keeps at most the rows the .wlt journal kept, and if it kept fewer (lost, or the earlier
-     * run had no sh_terms) those chunks are traced again for it alone. */
-    wl_sht_writer shw = NULL;
-    uint64_t sh_done = 0;
-    if (r == WL_OK && w && o.sh_terms) {
-        char *shp = with_suffix(out_path, ".sh");
-        wl_sht_meta sm = {o.sh_terms, jb.n, (uint32_t)jb.mode, jb.width, jb.height, o.chunk_rows,
-                          jb.total_rows, hash};
-        r = shp ? wl_sht_writer_open(ctx, shp, &sm, o.resume, done, &shw, &sh_done)
-                : wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
-        free(shp);
-    }
-    uint64_t start = shw && sh_done < done ? sh_done : done; /* the first row traced */
+    if (!out_path) start = 0;
+    st.rows_resumed = nout && outs[0].rows_done != WL_OUTPUT_NO_ROWS ? outs[0].rows_done : 0;
     if (r == WL_OK && o.progress && o.progress(o.progress_user, start, jb.total_rows))
         r = wl_fail(ctx, WL_ERROR_CANCELLED, "precompute stopped by the progress callback");
-    wl_wlt_row_info *winfo = r == WL_OK ? malloc(o.chunk_rows * sizeof *winfo) : NULL;
-    if (r == WL_OK && !winfo) r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
-    /* Rows [0, done) are in the journal already; chunks are whole except the very last. */
+    /* Rows [0, start) are in every output already; chunks are whole except the very last. */
     wl_parallel par = {0, NULL};
     int running = 0;
     double t_rows = wl_now();
@@ -739,15 +714,11 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
             r = wl_fail(ctx, WL_ERROR_CANCELLED, "precompute stopped by the rows callback");
             break;
         }
-        if (shw && ct->lo >= sh_done) r = wl_sht_writer_add(shw, ct->lo, rows, ct->texels, ct->info);
-        if (r == WL_OK && w && ct->lo >= done) {
-            for (size_t i = 0; i < rows; i++) {
-                winfo[i].pixel = ct->info[i].pixel;
-                memcpy(winfo[i].albedo, ct->info[i].albedo, sizeof winfo[i].albedo);
-                winfo[i].coverage = ct->info[i].coverage;
-            }
-            r = wl_wlt_writer_add(w, rows, ct->texels, winfo);
-        }
+        /* The others before the primary: killed in between, the primary is the one behind, and
+         * on resume the others cut back to it. */
+        for (unsigned k = nout; r == WL_OK && k-- > 0;)
+            if (outs[k].ops->add && ct->lo >= outs[k].rows_done)
+                r = outs[k].ops->add(&outs[k], &oj, ct->lo, rows, ct->texels, ct->info);
         st.encode_s += wl_now() - t1;
         if (r == WL_OK && o.progress && o.progress(o.progress_user, ct->hi, jb.total_rows))
             r = wl_fail(ctx, WL_ERROR_CANCELLED, "precompute stopped by the progress callback");
@@ -759,36 +730,18 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
         free(tasks[k].texels);
         free(tasks[k].info);
     }
-    free(winfo);
-    if (w) {
+    /* Finished in order (the .wlt, its companions, then the side files); after a failure every
+     * journal stays for --resume. */
+    for (unsigned k = 0; k < nout; k++) {
         if (r == WL_OK) {
             double t0 = wl_now();
-            r = wl_wlt_writer_finish(w);
-            st.encode_s += wl_now() - t0;
-        } else {
-            wl_wlt_writer_abort(w); /* the journal stays for --resume */
+            r = outs[k].ops->finish(&outs[k], &oj);
+            if (outs[k].ops->add) st.encode_s += wl_now() - t0;
+        } else if (outs[k].ops->abort) {
+            outs[k].ops->abort(&outs[k]);
         }
     }
-    if (shw) {
-        if (r == WL_OK) {
-            double t0 = wl_now();
-            r = wl_sht_writer_finish(shw);
-            st.encode_s += wl_now() - t0;
-        } else {
-            wl_sht_writer_abort(shw);
-        }
-    }
-    if (r == WL_OK && out_path) {
-        char *side = with_suffix(out_path, jb.mode == WL_TRANSPORT_IMAGE ? ".miss" : ".ply");
-        if (!side)
-            r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
-        else if (jb.mode == WL_TRANSPORT_IMAGE)
-            r = write_miss(&jb, side, hash);
-        else
-            r = wl_ply_write(ctx, side, s->vertex_count, s->positions, s->normals, NULL, 0.0f,
-                             s->triangle_count, s->indices);
-        free(side);
-    }
+    free(outs);
     for (unsigned k = 0; jb.workers && k < jb.threads; k++) {
         st.camera_rays += jb.workers[k].camera_rays;
         st.occlusion_rays += jb.workers[k].occlusion_rays;

@@ -33,16 +33,6 @@ struct wl_sht_writer_t {
     float *payload;  /* chunk_rows x (3 + K): a record's albedo, then coefficients */
 };
 
-static char *concat(const char *a, const char *b)
-{
-    size_t la = strlen(a), lb = strlen(b);
-    char *s = malloc(la + lb + 1);
-    if (!s) return NULL;
-    memcpy(s, a, la);
-    memcpy(s + la, b, lb + 1);
-    return s;
-}
-
 /* The io layer's error as the context's, prefixed by nothing: its messages name the files. */
 static wl_result io_error(wl_context ctx, const wl_io_error *e)
 {
@@ -109,7 +99,7 @@ wl_result wl_sht_writer_open(wl_context ctx, const char *path, const wl_sht_meta
     w->N = (size_t)6 * meta->n * meta->n;
     w->blocks = (meta->K + 15) / 16;
     w->rows_pad = (meta->chunk_rows + WL_SHT_ROWS - 1) / WL_SHT_ROWS * WL_SHT_ROWS;
-    w->path = concat(path, "");
+    w->path = wl_path_join(path, "");
     w->payload = malloc((size_t)meta->chunk_rows * (3 + meta->K) * sizeof(float));
     if (!w->path || !w->payload) {
         wl_sht_writer_abort(w);
@@ -245,7 +235,7 @@ static wl_result check_sibling(wl_context ctx, const char *path, const wl_sht_me
 {
     size_t len = strlen(path);
     if (len < 4 || strcmp(path + len - 3, ".sh")) return WL_OK;
-    char *wlt = concat(path, "");
+    char *wlt = wl_path_join(path, "");
     if (!wlt) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
     wlt[len - 3] = 0;
     const uint8_t *d;
@@ -329,7 +319,7 @@ wl_result wl_sh_transport_load(wl_context ctx, const char *path, wl_sh_transport
         s->ctx = ctx;
         s->meta = m;
         s->lblocks = (m.K + 15) / 16;
-        s->path = concat(path, "");
+        s->path = wl_path_join(path, "");
         s->light_host = malloc(3 * 16 * s->lblocks * sizeof *s->light_host);
         if (!s->path || !s->light_host) r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
     }

@@ -11,7 +11,7 @@
 enum { S_META, S_MASK, S_COUNT };
 static const wl_container_spec SPEC = {
     .magic = WL_MISS_MAGIC, .version = WL_MISS_VERSION, .align = 8,
-    .what = "a wavelight .miss file", .old_magic = NULL, .hint = "precompute the scene again"};
+    .what = "a wavelight .miss file", .old_magic = NULL, .hint = "precompute the scene again", .sections = S_COUNT};
 
 /* META: u32 width, height, S, zero; u64 job hash; f64 camera to_world[16], fov_x, near, far,
  * principal offset x, y; zeros to 256 bytes. */
@@ -24,8 +24,6 @@ wl_result wl_miss_parse(const uint8_t *d, size_t size, wl_miss_view *v, wl_io_er
     wl_container_view cv;
     wl_result r = wl_container_parse(d, size, &SPEC, WL_CONTAINER_CHECK_CRC, &cv, err);
     if (r != WL_OK) return r;
-    if (cv.count != S_COUNT)
-        return wl_io_fail(err, WL_ERROR_BAD_DATA, "%u sections, expected %d", cv.count, S_COUNT);
     const uint8_t *m;
     if ((r = wl_container_get(&cv, "META", WL_MISS_META_BYTES, &m, NULL, err)) != WL_OK) return r;
     v->width = wl_get32(m, 0);

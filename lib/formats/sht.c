@@ -15,7 +15,7 @@ static const char JOURNAL_TAG[4] = {'W', 'L', 'S', 'H'};
 static const wl_container_spec SPEC = {
     .magic = WL_SHT_MAGIC, .version = WL_SHT_VERSION, .align = WL_SHT_ALIGN,
     .what = "an SH transport file", .old_magic = NULL,
-    .hint = "precompute the scene again with --sh"};
+    .hint = "precompute the scene again with --sh", .sections = S_COUNT};
 
 /* META: u32 K, n, mode, width, height, chunk_rows, u64 rows, job hash, zeros to 64 bytes. */
 static void meta_encode(uint8_t *b, const wl_sht_meta *m)
@@ -72,8 +72,6 @@ wl_result wl_sht_parse(const uint8_t *d, size_t size, wl_sht_view *v, wl_io_erro
     wl_container_view cv;
     wl_result r = wl_container_parse(d, size, &SPEC, WL_CONTAINER_CHECK_CRC, &cv, err);
     if (r != WL_OK) return r;
-    if (cv.count != S_COUNT)
-        return wl_io_fail(err, WL_ERROR_BAD_DATA, "%u sections, expected %d", cv.count, S_COUNT);
     const uint8_t *mb, *ab, *cb;
     if ((r = wl_container_get(&cv, "META", WL_SHT_META_BYTES, &mb, NULL, err)) != WL_OK) return r;
     wl_sht_meta *m = &v->meta;
@@ -105,7 +103,6 @@ wl_result wl_sht_parse(const uint8_t *d, size_t size, wl_sht_view *v, wl_io_erro
 
 struct wl_sht_journal {
     wl_sht_meta meta;
-    char *path;
     wl_journal *jr;
     uint64_t rows, keep_rows;
     float *payload; /* chunk_rows x (3 + K): a record's albedo, then coefficients */
@@ -123,7 +120,6 @@ static void journal_free(wl_sht_journal *j, int remove_file)
     if (!j) return;
     wl_journal_close(j->jr, remove_file);
     free(j->payload);
-    free(j->path);
     free(j);
 }
 
@@ -154,27 +150,20 @@ wl_result wl_sht_journal_open(const char *path, const wl_sht_meta *meta, int res
     const char *bad = wl_sht_meta_problem(meta);
     if (bad) return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT, "%s: %s", path, bad);
     wl_sht_journal *j = calloc(1, sizeof *j);
-    size_t plen = strlen(path);
-    char *jpath = malloc(plen + 9);
     if (j) {
         j->meta = *meta;
         j->keep_rows = keep_rows;
-        j->path = malloc(plen + 1);
         j->payload = malloc(record_bytes(meta, meta->chunk_rows));
     }
-    if (!j || !jpath || !j->path || !j->payload) {
-        free(jpath);
+    if (!j || !j->payload) {
         journal_free(j, 0);
         return wl_io_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     }
-    memcpy(j->path, path, plen + 1);
-    snprintf(jpath, plen + 9, "%s.partial", path);
     uint8_t job[WL_SHT_META_BYTES];
     meta_encode(job, meta);
     wl_journal_spec spec = {JOURNAL_TAG, WL_SHT_VERSION, job, sizeof job,
                             record_bytes(meta, meta->chunk_rows), check_record, j};
-    wl_result r = wl_journal_open(jpath, &spec, resume, &j->jr, NULL, NULL, err);
-    free(jpath);
+    wl_result r = wl_journal_open(path, &spec, resume, &j->jr, NULL, NULL, err);
     if (r != WL_OK) {
         journal_free(j, 0);
         return r;
@@ -216,7 +205,7 @@ wl_result wl_sht_journal_finish(wl_sht_journal *j, wl_io_error *err)
     const wl_container_decl decl[S_COUNT] = {
         {"META", WL_SHT_META_BYTES}, {"ALBD", 12 * m->rows}, {"COEF", 4 * m->rows * m->K}};
     if ((r = wl_journal_rewind(j->jr, err)) != WL_OK ||
-        (r = wl_container_create(j->path, WL_SHT_MAGIC, WL_SHT_VERSION, WL_SHT_ALIGN, decl, S_COUNT,
+        (r = wl_container_create(wl_journal_target(j->jr), WL_SHT_MAGIC, WL_SHT_VERSION, WL_SHT_ALIGN, decl, S_COUNT,
                                  &w, err)) != WL_OK)
         goto done;
     uint8_t meta[WL_SHT_META_BYTES];

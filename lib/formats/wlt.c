@@ -52,7 +52,7 @@ static const char *const TAGS[WL_WLT_SECTIONS] = {"ROWS", "PIXL", "IMPO", "TILE"
 static const wl_container_spec SPEC = {
     .magic = WL_WLT_MAGIC, .version = WL_WLT_VERSION, .align = WL_WLT_ALIGN,
     .what = "a wavelight transport file", .old_magic = "WLT1",
-    .hint = "precompute the scene again"};
+    .hint = "precompute the scene again", .sections = 1 + WL_WLT_SECTIONS};
 
 uint32_t wl_wlt_index_bytes(unsigned n) { return 6ull * n * n <= 65536ull ? 2u : 4u; }
 
@@ -280,9 +280,6 @@ static wl_result parse_frame(const uint8_t *data, size_t size, unsigned flags, w
     v->version = cv->version;
     const uint8_t *mb;
     if ((r = wl_container_get(cv, "META", WL_WLT_META_BYTES, &mb, NULL, err)) != WL_OK) return r;
-    if (cv->count != 1 + WL_WLT_SECTIONS)
-        return wl_io_fail(err, WL_ERROR_BAD_DATA, "%u sections, expected %d", cv->count,
-                          1 + WL_WLT_SECTIONS);
     if ((flags & WL_CONTAINER_CHECK_CRC) == 0 &&
         wl_crc32(0, mb, WL_WLT_META_BYTES) != cv->section[0].crc)
         return wl_io_fail(err, WL_ERROR_BAD_DATA, "section META: checksum mismatch (corrupted)");
@@ -505,7 +502,6 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_io_e
  * and values (half), padding to 8, and the chunk's 6 n^2 importance sums (f64). */
 struct wl_wlt_journal {
     wl_wlt_meta meta;
-    char *path;
     wl_journal *jr;
     uint64_t N, pixels;
     size_t rows, records, nnz;
@@ -520,7 +516,6 @@ static void journal_free(wl_wlt_journal *j, int remove_file)
 {
     if (!j) return;
     wl_journal_close(j->jr, remove_file);
-    free(j->path);
     free(j->seen);
     free(j);
 }
@@ -671,17 +666,11 @@ wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int 
     j->N = 6ull * meta.n * meta.n;
     j->pixels = meta_pixels(&meta);
     j->last_pixel = -1;
-    size_t plen = strlen(path);
-    j->path = malloc(plen + 1);
     j->seen = calloc((size_t)(j->pixels + 7) / 8, 1);
-    char *jpath = malloc(plen + 9);
-    if (!j->path || !j->seen || !jpath) {
-        free(jpath);
+    if (!j->seen) {
         journal_free(j, 0);
         return wl_io_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     }
-    memcpy(j->path, path, plen + 1);
-    snprintf(jpath, plen + 9, "%s.partial", path);
     uint8_t job[WL_WLT_META_BYTES];
     layout empty;
     memset(&empty, 0, sizeof empty);
@@ -689,8 +678,7 @@ wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int 
     wl_journal_spec spec = {JOURNAL_TAG, WL_WLT_VERSION, job, sizeof job,
                             payload_bytes(meta.chunk_rows, (uint64_t)meta.chunk_rows * j->N, j->N),
                             check_record, j};
-    r = wl_journal_open(jpath, &spec, resume, &j->jr, NULL, NULL, err);
-    free(jpath);
+    r = wl_journal_open(path, &spec, resume, &j->jr, NULL, NULL, err);
     if (r != WL_OK) {
         journal_free(j, 0);
         return r;
@@ -899,7 +887,7 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_io_error *err)
         goto done;
     }
     if ((r = wl_journal_rewind(j->jr, err)) != WL_OK) goto done;
-    if ((r = wl_container_create(j->path, WL_WLT_MAGIC, WL_WLT_VERSION, WL_WLT_ALIGN, decl, S_COUNT,
+    if ((r = wl_container_create(wl_journal_target(j->jr), WL_WLT_MAGIC, WL_WLT_VERSION, WL_WLT_ALIGN, decl, S_COUNT,
                                  &w, err)) != WL_OK)
         goto done;
 

@@ -47,6 +47,8 @@ wl_result wl_container_parse(const uint8_t *d, size_t size, const wl_container_s
     if (v->count > WL_CONTAINER_MAX_SECTIONS)
         return wl_io_fail(err, WL_ERROR_BAD_DATA, "%u sections, more than %u", v->count,
                           WL_CONTAINER_MAX_SECTIONS);
+    if (spec->sections && v->count != spec->sections)
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "%u sections, expected %u", v->count, spec->sections);
     const uint32_t hb = header_bytes(v->count);
     if (size < hb)
         return wl_io_fail(err, WL_ERROR_BAD_DATA, "%zu bytes is shorter than the %u-byte header (truncated?)",

@@ -45,6 +45,8 @@ uint32_t wl_crc32(uint32_t crc, const void *data, size_t bytes); /* zlib's CRC-3
 uint16_t wl_half_from_float(float f); /* round to nearest even, like vstore_half_rte */
 float wl_half_to_float(uint16_t h);   /* exact, like vload_half */
 static inline uint64_t wl_align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
+/* a followed by b in a new string (a path and its suffix: ".partial", ".sh"); NULL if out of memory. */
+char *wl_path_join(const char *a, const char *b);
 
 /* ---- Atomic files (io/atomic_file.c) ------------------------------------------------------- */
 
@@ -100,10 +102,11 @@ typedef struct wl_journal_spec {
     void *user;
 } wl_journal_spec;
 
-/* Opens journal_path. resume = 0 (or no journal there) starts an empty one; otherwise whole
- * records are read back in order through spec->check, a torn or stopped tail is cut off, and
- * *records / *count_sum say what was kept. A journal of another job is refused (BAD_DATA). */
-wl_result wl_journal_open(const char *journal_path, const wl_journal_spec *spec, int resume,
+/* Opens the journal of the file `target` (target + ".partial"). resume = 0 (or no journal there)
+ * starts an empty one; otherwise whole records are read back in order through spec->check, a
+ * torn or stopped tail is cut off, and *records / *count_sum say what was kept. A journal of
+ * another job is refused (BAD_DATA). */
+wl_result wl_journal_open(const char *target, const wl_journal_spec *spec, int resume,
                           wl_journal **out, uint64_t *records, uint64_t *count_sum,
                           wl_io_error *err);
 /* Appends one record and flushes it to the file (not fsync'd: a crash may tear the last one). */
@@ -115,7 +118,8 @@ wl_result wl_journal_append(wl_journal *j, uint32_t count, const void *payload, 
 wl_result wl_journal_rewind(wl_journal *j, wl_io_error *err);
 int wl_journal_next(wl_journal *j, uint32_t *count, const uint8_t **payload, size_t *bytes,
                     wl_io_error *err);
-const char *wl_journal_path(const wl_journal *j);
+const char *wl_journal_path(const wl_journal *j);   /* target + ".partial" */
+const char *wl_journal_target(const wl_journal *j); /* the file it becomes */
 /* Closes j and frees it; remove = 1 also deletes the file (the job is finished). NULL ok. */
 void wl_journal_close(wl_journal *j, int remove);
 
@@ -150,6 +154,7 @@ typedef struct wl_container_spec {
     const char *what;    /* "a transport file" */
     const char *old_magic; /* NULL, or a prefix of files of versions before the container */
     const char *hint;    /* what to do with an old file ("precompute again") */
+    uint32_t sections;   /* how many sections the format has (0: any) */
 } wl_container_spec;
 
 enum { WL_CONTAINER_CHECK_CRC = 1 }; /* parse flags: verify every section's CRC */

@@ -17,7 +17,7 @@
 static const char RECORD_MAGIC[4] = {'W', 'L', 'J', 'R'};
 
 struct wl_journal {
-    char *path;
+    char *path, *target;
     FILE *f;
     uint64_t header_bytes, max_record_bytes;
     uint8_t *payload;
@@ -25,6 +25,7 @@ struct wl_journal {
 };
 
 const char *wl_journal_path(const wl_journal *j) { return j ? j->path : NULL; }
+const char *wl_journal_target(const wl_journal *j) { return j ? j->target : NULL; }
 
 void wl_journal_close(wl_journal *j, int remove_file)
 {
@@ -32,6 +33,7 @@ void wl_journal_close(wl_journal *j, int remove_file)
     if (j->f) fclose(j->f);
     if (remove_file) remove(j->path);
     free(j->path);
+    free(j->target);
     free(j->payload);
     free(j);
 }
@@ -80,7 +82,7 @@ static int read_record(wl_journal *j, uint32_t *count, size_t *bytes)
     return 1;
 }
 
-wl_result wl_journal_open(const char *journal_path, const wl_journal_spec *spec, int resume,
+wl_result wl_journal_open(const char *target, const wl_journal_spec *spec, int resume,
                           wl_journal **out, uint64_t *records, uint64_t *count_sum,
                           wl_io_error *err)
 {
@@ -90,13 +92,16 @@ wl_result wl_journal_open(const char *journal_path, const wl_journal_spec *spec,
     wl_journal *j = calloc(1, sizeof *j);
     size_t hb = 0;
     uint8_t *hdr = j ? encode_header(spec, &hb) : NULL;
-    if (j) j->path = malloc(strlen(journal_path) + 1);
-    if (!j || !hdr || !j->path) {
+    if (j) {
+        j->path = wl_path_join(target, ".partial");
+        j->target = wl_path_join(target, "");
+    }
+    if (!j || !hdr || !j->path || !j->target) {
         free(hdr);
         wl_journal_close(j, 0);
         return wl_io_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     }
-    strcpy(j->path, journal_path);
+    const char *journal_path = j->path;
     j->header_bytes = hb;
     j->max_record_bytes = spec->max_record_bytes;
     wl_result r = WL_OK;

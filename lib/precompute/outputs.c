@@ -7,16 +7,6 @@
 #include "formats/miss.h"
 #include "precompute/output.h"
 
-static char *with_suffix(const char *path, const char *suffix)
-{
-    size_t a = strlen(path), b = strlen(suffix);
-    char *s = malloc(a + b + 1);
-    if (!s) return NULL;
-    memcpy(s, path, a);
-    memcpy(s + a, suffix, b + 1);
-    return s;
-}
-
 /* ---- .wlt: the encoded rows (lib/wavelet/encode.c in front of lib/formats/wlt.c) ---------- */
 
 typedef struct wlt_state {
@@ -96,7 +86,7 @@ static void sh_abort(wl_output *o)
 
 static wl_result sh_open(wl_output *o, const wl_output_job *job, uint64_t keep_rows)
 {
-    char *shp = with_suffix(job->path, ".sh");
+    char *shp = wl_path_join(job->path, ".sh");
     if (!shp) return wl_fail(job->ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     wl_sht_meta sm = {job->sh_terms, job->n, (uint32_t)job->mode, job->width, job->height,
                       job->chunk_rows, job->rows, job->hash};
@@ -142,7 +132,7 @@ static int miss_wanted(const wl_output_job *job) { return job->path && job->mode
 static wl_result miss_finish(wl_output *o, const wl_output_job *job)
 {
     (void)o;
-    char *side = with_suffix(job->path, ".miss");
+    char *side = wl_path_join(job->path, ".miss");
     if (!side) return wl_fail(job->ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     wl_miss_view v = {job->width, job->height, job->S, job->hash, job->scene->camera,
                       (const uint8_t *)job->miss};
@@ -161,7 +151,7 @@ static wl_result mesh_finish(wl_output *o, const wl_output_job *job)
 {
     (void)o;
     const struct wl_scene_t *s = job->scene;
-    char *side = with_suffix(job->path, ".ply");
+    char *side = wl_path_join(job->path, ".ply");
     if (!side) return wl_fail(job->ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     wl_result r = wl_ply_write(job->ctx, side, s->vertex_count, s->positions, s->normals, NULL, 0.0f,
                                s->triangle_count, s->indices);

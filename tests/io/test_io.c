@@ -25,7 +25,7 @@ static int temporaries(void)
     return n;
 }
 
-static const wl_container_spec SPEC = {"WLTESTIO", 7, 16, "a test file", NULL, "write it again"};
+static const wl_container_spec SPEC = {"WLTESTIO", 7, 16, "a test file", NULL, "write it again", 0};
 
 static void test_container(void)
 {
@@ -138,14 +138,16 @@ static wl_journal_verdict check(void *user, uint32_t count, const uint8_t *p, si
 
 static void test_journal(void)
 {
-    char path[700];
+    char path[720];
+    char target[700];
+    snprintf(target, sizeof target, "%s/j", dir);
     snprintf(path, sizeof path, "%s/j.partial", dir);
     judge jd = {0, 0, 0};
     wl_journal_spec spec = {"TEST", 1, "job-a", 5, 64, check, &jd};
     wl_journal *j = NULL;
     wl_io_error e;
     uint64_t records = 9, sum = 9;
-    CHECK(wl_journal_open(path, &spec, 1, &j, &records, &sum, &e) == WL_OK && records == 0 && sum == 0);
+    CHECK(wl_journal_open(target, &spec, 1, &j, &records, &sum, &e) == WL_OK && records == 0 && sum == 0);
     uint8_t p[64];
     for (uint32_t c = 1; c <= 4; c++) {
         memset(p, (int)c, c);
@@ -153,7 +155,7 @@ static void test_journal(void)
     }
     CHECK(wl_journal_append(j, 65, p, 65, &e) == WL_ERROR_INVALID_ARGUMENT); /* over the maximum */
     wl_journal_close(j, 0);
-    CHECK(wl_journal_open(path, &spec, 1, &j, &records, &sum, &e) == WL_OK && records == 4 && sum == 10);
+    CHECK(wl_journal_open(target, &spec, 1, &j, &records, &sum, &e) == WL_OK && records == 4 && sum == 10);
     CHECK(wl_journal_rewind(j, &e) == WL_OK);
     uint32_t count;
     const uint8_t *payload;
@@ -163,28 +165,28 @@ static void test_journal(void)
     CHECK(k == 4);
     wl_journal_close(j, 0);
     jd.stop_at = 3; /* the format stops at the third: it and the fourth are cut off */
-    CHECK(wl_journal_open(path, &spec, 1, &j, &records, &sum, &e) == WL_OK && records == 2 && sum == 3);
+    CHECK(wl_journal_open(target, &spec, 1, &j, &records, &sum, &e) == WL_OK && records == 2 && sum == 3);
     wl_journal_close(j, 0);
     jd.stop_at = 0;
-    CHECK(wl_journal_open(path, &spec, 1, &j, &records, &sum, &e) == WL_OK && records == 2);
+    CHECK(wl_journal_open(target, &spec, 1, &j, &records, &sum, &e) == WL_OK && records == 2);
     wl_journal_close(j, 0);
     /* a torn tail: half a record */
     FILE *f = fopen(path, "ab");
     CHECK(f && fwrite("WLJR\3\0\0", 1, 7, f) == 7);
     if (f) fclose(f);
-    CHECK(wl_journal_open(path, &spec, 1, &j, &records, &sum, &e) == WL_OK && records == 2);
+    CHECK(wl_journal_open(target, &spec, 1, &j, &records, &sum, &e) == WL_OK && records == 2);
     memset(p, 3, 3);
     CHECK(wl_journal_append(j, 3, p, 3, &e) == WL_OK);
     wl_journal_close(j, 0);
     jd.refuse_at = 3;
-    CHECK(wl_journal_open(path, &spec, 1, &j, &records, &sum, &e) == WL_ERROR_BAD_DATA &&
+    CHECK(wl_journal_open(target, &spec, 1, &j, &records, &sum, &e) == WL_ERROR_BAD_DATA &&
           strstr(e.message, "inconsistent at record 2 (count 3 is refused)") && !j);
     jd.refuse_at = 0;
     wl_journal_spec other = spec;
     other.job = "job-b";
-    CHECK(wl_journal_open(path, &other, 1, &j, &records, &sum, &e) == WL_ERROR_BAD_DATA &&
+    CHECK(wl_journal_open(target, &other, 1, &j, &records, &sum, &e) == WL_ERROR_BAD_DATA &&
           strstr(e.message, "belongs to another job"));
-    CHECK(wl_journal_open(path, &other, 0, &j, &records, &sum, &e) == WL_OK && records == 0);
+    CHECK(wl_journal_open(target, &other, 0, &j, &records, &sum, &e) == WL_OK && records == 0);
     wl_journal_close(j, 1);
     CHECK(!exists(path));
 }

@@ -18,6 +18,7 @@ add_library(wavelight SHARED
   sphere/sh.c
   sphere/sky.c
   scene/camera.c
+  scene/xform.c
   double_product/transport.c
   double_product/sh_transport.c
   double_product/importance.c
@@ -38,7 +39,9 @@ wl_target_warnings(wavelight)
 
 # Scenes (Mitsuba XML through expat, meshes through Assimp, BSDFs) in their own object library, so
 # that tests linking $<TARGET_OBJECTS:wavelight> do not inherit the expat and Assimp dependencies.
-add_library(wavelight_scene OBJECT scene/scene.c scene/mesh.c scene/bsdf.c)
+# (scene/camera.c and scene/xform.c need neither and are in the library itself.)
+add_library(wavelight_scene OBJECT scene/scene.c scene/xml.c scene/properties.c scene/plugins.c
+  scene/mesh.c scene/bsdf.c)
 target_include_directories(wavelight_scene PRIVATE ${PROJECT_SOURCE_DIR}/include
   ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(wavelight_scene PRIVATE CL_TARGET_OPENCL_VERSION=120)

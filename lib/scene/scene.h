@@ -149,10 +149,17 @@ void wl_camera_ray(const wl_camera *c, double px, double py, double origin[3], d
  * corner rays that start within +-WL_SCENE_COORD_MAX. Every reader of a camera calls it. */
 const char *wl_camera_problem(const wl_camera *c, char *buf, size_t cap);
 
-/* 4x4 helpers shared by scene.c and mesh.c. */
+/* ---- lib/scene/xform.c: 4x4 helpers (the scene reader, meshes, environments) ---- */
 void wl_mat4_identity(double m[16]);
 void wl_mat4_mul(const double a[16], const double b[16], double out[16]); /* out = a b */
 int wl_mat4_invert(const double m[16], double out[16]);                  /* 0 if singular */
+/* The transforms of a scene file's <transform>. */
+void wl_mat4_translate(const double v[3], double m[16]);
+void wl_mat4_scale(const double v[3], double m[16]);
+/* drjit's rotate(axis, angle): the axis used as given (not normalised). */
+void wl_mat4_rotate(const double a[3], double degrees, double m[16]);
+/* Transform4f::look_at; 0 if the result is not finite (origin = target, up parallel to it). */
+int wl_mat4_lookat(const double o[3], const double t[3], const double up_in[3], double m[16]);
 
 #ifdef __cplusplus
 }

@@ -1,6 +1,7 @@
 /* Private to the library: Embree 3 for a loaded scene (device, BVH, the error callback), camera
  * rays, the self-intersection offset and occlusion packets; used by the precompute, the
- * reference and the ray benchmark. The offset rules are in docs/PRECOMPUTE.md. */
+ * reference and the ray benchmark. The offset rules are in docs/PRECOMPUTE.md. Threads are in
+ * core/parallel.h. */
 #ifndef WL_RAYS_H
 #define WL_RAYS_H
 
@@ -70,21 +71,6 @@ void wl_packet_trace(const wl_rays *r, wl_packet *p);
 
 /* A single occlusion ray (rtcOccluded1): 1 if blocked. */
 int wl_rays_occluded1(const wl_rays *r, const float org[3], const float dir[3]);
-
-/* Runs fn(shared, k) for k = 0 .. threads - 1, k = 0 on the calling thread, the others on
- * pthreads (inline, in order, when a thread cannot be started); returns when all are done. */
-void wl_parallel_run(unsigned threads, void (*fn)(void *shared, unsigned k), void *shared);
-/* The same started in the background: wl_parallel_join waits for it. Where a thread cannot be
- * started its share runs inline in wl_parallel_start. */
-typedef struct wl_parallel {
-    unsigned threads;
-    void *impl;
-} wl_parallel;
-wl_result wl_parallel_start(wl_parallel *p, unsigned threads, void (*fn)(void *shared, unsigned k),
-                            void *shared);
-void wl_parallel_join(wl_parallel *p);
-/* Worker threads for `threads` = 0: the online cores, at most 64. */
-unsigned wl_default_threads(void);
 
 #ifdef __cplusplus
 }

@@ -14,6 +14,7 @@
 #include "trace/rays.h"
 #include "trace/sampling.h"
 #include "scene/scene.h"
+#include "core/parallel.h"
 #include "core/wl_internal.h"
 #include "formats/wlt.h"
 

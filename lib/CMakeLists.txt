@@ -18,8 +18,10 @@ add_library(wavelight SHARED
   sphere/envmap.c
   sphere/sh.c
   sphere/sky.c
+  sphere/environment.c
   scene/camera.c
   scene/xform.c
+  trace/sampling.c
   double_product/transport.c
   double_product/sh_transport.c
   double_product/importance.c
@@ -54,7 +56,9 @@ target_link_libraries(wavelight PRIVATE wavelight_scene PkgConfig::EXPAT PkgConf
 # Transport precompute and reference (Embree 3 ray tracing) in their own object library, so that
 # only they see Embree's headers.
 find_package(embree 3 CONFIG REQUIRED)
-add_library(wavelight_precompute OBJECT trace/rays.c trace/sampling.c trace/reference.c
+# (The sample patterns, trace/sampling.c, need no Embree: the environment's backgrounds use them
+# too, so they are in the library itself.)
+add_library(wavelight_precompute OBJECT trace/rays.c trace/reference.c
   precompute/precompute.c formats/ply_write.c double_product/vertex_view.c)
 target_include_directories(wavelight_precompute PRIVATE ${PROJECT_SOURCE_DIR}/include
   ${CMAKE_CURRENT_SOURCE_DIR})

@@ -5,6 +5,7 @@ add_library(wavelight SHARED
   core/context.c
   core/buffer.c
   core/diag.c
+  core/parallel.c
   io/mapped_file.c
   formats/image_io.cpp
   formats/miss_info.c
@@ -16,6 +17,9 @@ add_library(wavelight SHARED
   sphere/envmap.c
   sphere/sh.c
   sphere/sky.c
+  sphere/environment.c
+  scene/xform.c
+  trace/sampling.c
   double_product/transport.c
   double_product/sh_transport.c
   double_product/importance.c
@@ -49,7 +53,9 @@ target_link_libraries(wavelight PRIVATE wavelight_formats)
 
 # Scenes (Mitsuba XML through expat, meshes through Assimp, BSDFs) in their own object library, so
 # that tests linking $<TARGET_OBJECTS:wavelight> do not inherit the expat and Assimp dependencies.
-add_library(wavelight_scene OBJECT scene/scene.c scene/mesh.c scene/bsdf.c)
+# (scene/camera.c and scene/xform.c need neither and are in the library itself.)
+add_library(wavelight_scene OBJECT scene/scene.c scene/xml.c scene/properties.c scene/plugins.c
+  scene/mesh.c scene/bsdf.c)
 target_include_directories(wavelight_scene PRIVATE ${PROJECT_SOURCE_DIR}/include
   ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(wavelight_scene PRIVATE CL_TARGET_OPENCL_VERSION=120)
@@ -61,7 +67,9 @@ target_link_libraries(wavelight PRIVATE wavelight_scene PkgConfig::EXPAT PkgConf
 # Transport precompute and reference (Embree 3 ray tracing) in their own object library, so that
 # only they see Embree's headers.
 find_package(embree 3 CONFIG REQUIRED)
-add_library(wavelight_precompute OBJECT trace/rays.c trace/sampling.c trace/reference.c
+# (The sample patterns, trace/sampling.c, need no Embree: the environment's backgrounds use them
+# too, so they are in the library itself.)
+add_library(wavelight_precompute OBJECT trace/rays.c trace/reference.c
   precompute/precompute.c precompute/outputs.c formats/ply_write.c double_product/vertex_view.c)
 target_include_directories(wavelight_precompute PRIVATE ${PROJECT_SOURCE_DIR}/include
   ${CMAKE_CURRENT_SOURCE_DIR})

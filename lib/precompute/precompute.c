@@ -13,6 +13,7 @@
 #include "trace/rays.h"
 #include "trace/sampling.h"
 #include "precompute/output.h"
+#include "core/parallel.h"
 #include "core/wl_internal.h"
 #include "formats/wlt.h"
 

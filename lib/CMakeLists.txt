@@ -1,6 +1,7 @@
 # libwavelight: the C library. Host code is C11; image I/O is one C++ file because OpenImageIO
 # is a C++ API. Kernels from kernels/ are compiled in as byte arrays.
-# Folders are subsystems (docs/ARCHITECTURE.md); includes are relative to lib/ ("io/io.h").
+# Folders are subsystems (docs/ARCHITECTURE.md); includes are relative to lib/ ("io/io.h"), and
+# kernels/ is on the path for the one header the host shares with the kernels (wl_contract.h).
 add_library(wavelight SHARED
   core/context.c
   core/buffer.c
@@ -27,7 +28,7 @@ add_dependencies(wavelight wl_kernels_embedded)
 add_library(wavelight::wavelight ALIAS wavelight)
 target_include_directories(wavelight
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/kernels)
 target_link_libraries(wavelight PRIVATE OpenCL::OpenCL PkgConfig::OIIO Threads::Threads m)
 target_compile_definitions(wavelight PRIVATE CL_TARGET_OPENCL_VERSION=120)
 set_target_properties(wavelight PROPERTIES
@@ -40,7 +41,7 @@ wl_target_warnings(wavelight)
 # that tests linking $<TARGET_OBJECTS:wavelight> do not inherit the expat and Assimp dependencies.
 add_library(wavelight_scene OBJECT scene/scene.c scene/mesh.c scene/bsdf.c)
 target_include_directories(wavelight_scene PRIVATE ${PROJECT_SOURCE_DIR}/include
-  ${CMAKE_CURRENT_SOURCE_DIR})
+  ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/kernels)
 target_compile_definitions(wavelight_scene PRIVATE CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(wavelight_scene PRIVATE OpenCL::OpenCL PkgConfig::EXPAT PkgConfig::ASSIMP)
 set_target_properties(wavelight_scene PROPERTIES C_VISIBILITY_PRESET hidden)
@@ -53,7 +54,7 @@ find_package(embree 3 CONFIG REQUIRED)
 add_library(wavelight_precompute OBJECT trace/rays.c trace/sampling.c trace/reference.c
   precompute/precompute.c formats/ply_write.c double_product/vertex_view.c)
 target_include_directories(wavelight_precompute PRIVATE ${PROJECT_SOURCE_DIR}/include
-  ${CMAKE_CURRENT_SOURCE_DIR})
+  ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/kernels)
 target_compile_definitions(wavelight_precompute PRIVATE CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(wavelight_precompute PRIVATE OpenCL::OpenCL embree)
 set_target_properties(wavelight_precompute PROPERTIES C_VISIBILITY_PRESET hidden)

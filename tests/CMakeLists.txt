@@ -27,7 +27,7 @@ endfunction()
 function(wl_link_internals target)
   target_sources(${target} PRIVATE $<TARGET_OBJECTS:wavelight>)
   target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support
-    ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}/include)
+    ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}/kernels ${PROJECT_SOURCE_DIR}/include)
   target_compile_definitions(${target} PRIVATE CL_TARGET_OPENCL_VERSION=120)
   target_link_libraries(${target} PRIVATE OpenCL::OpenCL PkgConfig::OIIO Threads::Threads m)
   wl_target_warnings(${target})

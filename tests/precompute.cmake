@@ -3,7 +3,7 @@
 wl_add_test(test_precompute SOURCES precompute/test_precompute.c ${PROJECT_SOURCE_DIR}/lib/formats/wlt.c
   ${PROJECT_SOURCE_DIR}/lib/scene/camera.c
   LABELS precompute e2e TIMEOUT 600)
-target_include_directories(test_precompute PRIVATE ${PROJECT_SOURCE_DIR}/lib)
+target_include_directories(test_precompute PRIVATE ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}/kernels)
 target_link_libraries(test_precompute PRIVATE Threads::Threads)
 # The SH baseline through the precompute: the ".sh" companion, its resume, and wl_relight_sh end
 # to end against closed forms and the wavelet product (lib/double_product/sh_transport.c).

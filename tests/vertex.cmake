@@ -5,7 +5,7 @@
 wl_add_test(test_vertex SOURCES double_product/test_vertex.c ${PROJECT_SOURCE_DIR}/lib/formats/wlt.c
   ${PROJECT_SOURCE_DIR}/lib/scene/camera.c
   LABELS precompute e2e TIMEOUT 600)
-target_include_directories(test_vertex PRIVATE ${PROJECT_SOURCE_DIR}/lib)
+target_include_directories(test_vertex PRIVATE ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}/kernels)
 target_link_libraries(test_vertex PRIVATE Threads::Threads)
 
 set(_e2e @SRC@/tests/e2e)

@@ -45,7 +45,6 @@ static float16 wl_load_half16(uint q, __global const ushort *p)
 #define WL_MAC(acc, v, l) ((acc) + (v) * (l))
 #endif
 
-#define WL_DENSE_FLAG 0x80000000u
 #define WL_BATCH 4 /* dense columns applied per pass over a chunk's accumulators */
 
 /* A tile's block: columns (2 or 4 bytes), pad to 4, descriptors (u32: bit 31 dense, exclusive
@@ -229,8 +228,8 @@ static void wl_ring_fill(wl_tile tl, uint wide, __global const uint *sel, uint s
     }
     for (uint h = first; h != q->head; h++) {
         const uint i = h % WL_RING, c = q->b[i];
-        const uint d = tl.desc[c], b = c ? tl.desc[c - 1] & ~WL_DENSE_FLAG : 0u;
-        const uint dense = (d & WL_DENSE_FLAG) != 0u;
+        const uint d = tl.desc[c], b = c ? tl.desc[c - 1] & ~WL_WLT_DENSE_FLAG : 0u;
+        const uint dense = (d & WL_WLT_DENSE_FLAG) != 0u;
         q->b[i] = b;
         q->e[i] = dense ? b + slab_words : d;
         q->dense[i] = dense;
@@ -270,8 +269,8 @@ static void wl_apply_batch(wl_tile tl, __local float *acc, uint P, uint q0, uint
     }
 }
 
-#define WL_ROW_STRADDLES 0xffffffffu /* row_end: the row's pixel has rows in another tile too */
-#define WL_ROW_INNER 0xfffffffeu     /* row_end: not its pixel's last row; that one adds it */
+/* row_end marks (kernels/wl_contract.h): WL_ROW_STRADDLES, the row's pixel has rows in another
+ * tile too; WL_ROW_INNER, not its pixel's last row (that one adds it). */
 
 /* A pixel's value from its rows' sums: rows summed in file order, then the background in the
  * part of the footprint no row covers. The resolve kernels and the product kernels' own
@@ -421,9 +420,9 @@ __kernel void wl_relight_tiles_rows(__global const uint *tiles, __global const u
     uint streamed = 0, bytes = 0, c, s;
     wl_merge m = {0u, 0u};
     while (wl_next_match(tl, wide, sel_index, sel_count, rk, &m, &c, &s)) {
-        uint w = tl.desc[c], b = c ? tl.desc[c - 1] & ~WL_DENSE_FLAG : 0u;
+        uint w = tl.desc[c], b = c ? tl.desc[c - 1] & ~WL_WLT_DENSE_FLAG : 0u;
         float lr = sel_rgb[3 * s], lg = sel_rgb[3 * s + 1], lb = sel_rgb[3 * s + 2];
-        if (w & WL_DENSE_FLAG) {
+        if (w & WL_WLT_DENSE_FLAG) {
             __global const ushort *slab = (__global const ushort *)(tl.payload + b);
             for (uint r = lid; r < tl.nrows; r += L) {
                 float v = wl_half_value(slab[r]);
@@ -434,7 +433,7 @@ __kernel void wl_relight_tiles_rows(__global const uint *tiles, __global const u
             streamed += tl.nrows;
             bytes += 4u * slab_words + 4u;
         } else {
-            uint e = w & ~WL_DENSE_FLAG;
+            uint e = w & ~WL_WLT_DENSE_FLAG;
             for (uint k = b; k < e; k++) {
                 uint x = tl.payload[k], r = x >> 16;
                 if (r % L != lid) continue;

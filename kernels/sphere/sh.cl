@@ -6,9 +6,8 @@
  * only decides which work-item runs which part of the tree) cannot change a result. */
 #pragma OPENCL FP_CONTRACT OFF
 
-#define WL_SH_BLOCK 8    /* coefficients per projection group: one float8 lane each (lib/sphere/sh.c) */
-#define WL_SH_CHUNKS 128 /* leaves of the reduction tree over texels, a power of two */
-#define WL_SH_RUN 16     /* texels a leaf sums in order before its pairwise cascade (lib/sphere/sh.h) */
+/* WL_SH_BLOCK (coefficients per projection group), WL_SH_CHUNKS (leaves of the reduction tree)
+ * and WL_SH_RUN (texels a leaf sums in order) come from kernels/wl_contract.h. */
 #define WL_SH_LEVELS 12  /* cascade levels: 2^12 runs of 16 per leaf, 8.4 M texels in all */
 
 /* Calls EMIT(index, value) for every Y_lm, l < L, at the unit direction whose SH-frame coordinates
@@ -154,7 +153,7 @@ __kernel void wl_sh_reconstruct(__global const float *dirs, const uint T, const 
 
 /* ---- The SH baseline of a transport (lib/double_product/sh_transport.c) -------------------------------------- */
 
-#define WL_SHT_ROWS 8 /* rows per work-item of the projection (WL_SHT_ROWS in lib/double_product/sh_transport.h) */
+/* WL_SHT_ROWS, rows per work-item of the projection, comes from kernels/wl_contract.h. */
 
 /* The rows' values at texel t, and one step of their sums (named accumulators, not an array:
  * PoCL keeps those in registers, an array of vectors it spills). */

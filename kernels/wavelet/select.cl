@@ -8,12 +8,8 @@
  * differently on devices that have one. */
 #pragma OPENCL FP_CONTRACT OFF
 
-#define WL_SEL_BINS 256
-#define WL_SEL_PASSES 4
-#define WL_SEL_MAX_LOCAL 256 /* the host never launches larger groups (scan arrays below) */
-#define WL_SEL_MAGNITUDE 0
-#define WL_SEL_TRANSPORT 1
-#define WL_SEL_AREA 2
+/* WL_SEL_BINS, WL_SEL_PASSES, WL_SEL_MAX_LOCAL (the host never launches larger groups: the scan
+ * arrays below) and the WL_SEL_* schemes come from kernels/wl_contract.h. */
 
 /* The square of wl_haar_support_area: 1 for a scaling coefficient, 1 / h^4 in a band of size h.
  * A power of two, so weighting by it rounds nothing. */

@@ -341,19 +341,28 @@ static int find_source(const char *name)
 wl_result wl_build_program(wl_context ctx, const char *name, const char *src, size_t len,
                            cl_program *out)
 {
-    int common = find_source("common");
-    const char *srcs[2];
-    size_t lens[2];
+    /* The prelude (kernels/wl_contract.h, kernels/common.cl) in front of the program; a prelude
+     * file built as a program gets only the ones before it. */
+    const char **srcs = malloc((wl_kernel_prelude_count + 1) * sizeof *srcs);
+    size_t *lens = malloc((wl_kernel_prelude_count + 1) * sizeof *lens);
+    if (!srcs || !lens) {
+        free(srcs);
+        free(lens);
+        return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+    }
     cl_uint ns = 0;
-    if (common >= 0 && strcmp(name, "common") != 0) {
-        srcs[ns] = (const char *)wl_kernel_sources[common].data;
-        lens[ns++] = wl_kernel_sources[common].size;
+    for (unsigned i = 0; i < wl_kernel_prelude_count && strcmp(name, wl_kernel_sources[i].name) != 0;
+         i++) {
+        srcs[ns] = (const char *)wl_kernel_sources[i].data;
+        lens[ns++] = wl_kernel_sources[i].size;
     }
     srcs[ns] = src;
     lens[ns++] = len;
 
     cl_int err;
     cl_program prog = clCreateProgramWithSource(ctx->cl, ns, srcs, lens, &err);
+    free(srcs);
+    free(lens);
     if (err != CL_SUCCESS) return wl_cl_fail(ctx, err, "clCreateProgramWithSource");
     /* WL_HAS_FMA: the device fuses multiply-adds in hardware (kernels/double_product/sparse_product.cl uses fma() then;
      * a software fma would be slow). */

@@ -8,6 +8,7 @@
 #include <stdarg.h>
 
 #include "wavelight.h"
+#include "wl_contract.h" /* constants shared with the kernels */
 
 #ifdef __cplusplus
 extern "C" {

@@ -20,7 +20,7 @@ extern "C" {
 #define WL_SHT_HEADER_BYTES 128u
 #define WL_SHT_ALIGN 64u
 #define WL_SHT_MAX_TERMS 1024u    /* WL_SH_MAX_ORDER^2 */
-#define WL_SHT_ROWS 8u            /* rows per work-item of the projection (kernels/sphere/sh.cl) */
+/* WL_SHT_ROWS, rows per work-item of the projection: kernels/wl_contract.h. */
 /* Header fields (little-endian): magic[8], u32 version, u32 header bytes, u32 K, u32 n, u32 mode,
  * u32 width, u32 height, u32 chunk_rows, u64 rows, u64 job_hash, u32 albedo CRC, u32
  * coefficients CRC, zeros, u32 CRC-32 of bytes 0..123 at 124. */

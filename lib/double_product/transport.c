@@ -140,8 +140,7 @@ static wl_result build_rank(wl_transport t, const wl_wlt_view *v, const char *pa
  * without rows, showing the background, and the few whose rows straddle two tiles) are left to
  * wl_relight_resolve_list. The bits are the same either way; WAVELIGHT_RELIGHT_FUSE=0 leaves every
  * pixel to the resolve (test_relight compares). */
-#define WL_ROW_STRADDLES 0xffffffffu
-#define WL_ROW_INNER 0xfffffffeu
+/* WL_ROW_STRADDLES and WL_ROW_INNER: kernels/wl_contract.h. */
 
 static wl_result build_finish(wl_transport t, const wl_wlt_view *v, const char *path)
 {

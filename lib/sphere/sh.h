@@ -4,9 +4,8 @@
 #ifndef WL_SH_H
 #define WL_SH_H
 
-#define WL_SH_BLOCK 8    /* coefficients per projection group (WL_SH_BLOCK in kernels/sphere/sh.cl) */
-#define WL_SH_CHUNKS 128 /* leaves of its reduction tree (WL_SH_CHUNKS in kernels/sphere/sh.cl) */
-#define WL_SH_RUN 16     /* texels a leaf sums in order, then pairwise (WL_SH_RUN in kernels/sphere/sh.cl) */
+#include "wl_contract.h" /* WL_SH_BLOCK, WL_SH_CHUNKS, WL_SH_RUN */
+
 #define WL_SH_MAX_LOCAL WL_SH_CHUNKS /* more work-items than leaves would idle */
 
 /* Coefficients of Q_l^m = a (z Q_{l-1}^m - b Q_{l-2}^m) for l >= m + 1 (b = 0 at l = m + 1) and

@@ -6,10 +6,6 @@
 
 #include "core/wl_internal.h"
 
-#ifndef WL_FACES
-#define WL_FACES 6 /* as in kernels/common.cl */
-#endif
-
 /* Levels per pass: a tile of 2^3 x 2^3 keeps 64 floats in registers (no spills on GPUs) and
  * needs only ceil(log2 n / 3) launches: two for n = 64, three for n = 512. */
 #define WL_HAAR_MAX_LEVELS 3

@@ -9,12 +9,10 @@
 
 #include "core/wl_internal.h"
 
-#ifndef WL_FACES
-#define WL_FACES 6 /* as in kernels/common.cl */
-#endif
-#define SEL_BINS 256
-#define SEL_PASSES 4
-#define SEL_MAX_LOCAL 256  /* WL_SEL_MAX_LOCAL in kernels/wavelet/select.cl */
+/* The kernel takes the scheme as the public enum's value (WL_SEL_* of kernels/wl_contract.h). */
+_Static_assert(WL_SEL_MAGNITUDE == WL_SELECT_MAGNITUDE && WL_SEL_TRANSPORT == WL_SELECT_TRANSPORT &&
+                   WL_SEL_AREA == WL_SELECT_AREA,
+               "kernels/wl_contract.h and wl_select_scheme disagree");
 #define SEL_MIN_PER_GROUP 2048 /* below this a group's fixed costs (histogram, decide) dominate */
 #define SEL_MAX_GROUPS 256
 
@@ -27,8 +25,8 @@ struct wl_lighting_t {
     cl_mem coef;    /* planar [3][total] */
     cl_mem weights; /* total floats */
     cl_mem keys;    /* total uints */
-    cl_mem hist;    /* [SEL_PASSES][groups][SEL_BINS] */
-    cl_mem state;   /* [SEL_PASSES + 1][4]: prefix, mask, remaining */
+    cl_mem hist;    /* [WL_SEL_PASSES][groups][WL_SEL_BINS] */
+    cl_mem state;   /* [WL_SEL_PASSES + 1][4]: prefix, mask, remaining */
     cl_mem totals;  /* [groups][2] */
     cl_mem out_index;
     cl_mem out_rgb;
@@ -88,7 +86,7 @@ static size_t group_local(wl_context ctx, cl_kernel k)
 {
     if (ctx->desc.is_cpu && !getenv("WAVELIGHT_LOCAL_SIZE")) return 1;
     size_t local = wl_kernel_group_size(ctx, k);
-    return local < SEL_MAX_LOCAL ? local : SEL_MAX_LOCAL;
+    return local < WL_SEL_MAX_LOCAL ? local : WL_SEL_MAX_LOCAL;
 }
 
 void wl_lighting_release(wl_lighting l)
@@ -123,8 +121,8 @@ wl_result wl_lighting_create(wl_context ctx, unsigned n, wl_lighting *out)
         {&l->coef, 3 * t * sizeof(float)},
         {&l->weights, t * sizeof(float)},
         {&l->keys, t * sizeof(cl_uint)},
-        {&l->hist, (size_t)SEL_PASSES * l->groups * SEL_BINS * sizeof(cl_uint)},
-        {&l->state, (SEL_PASSES + 1) * 4 * sizeof(cl_uint)},
+        {&l->hist, (size_t)WL_SEL_PASSES * l->groups * WL_SEL_BINS * sizeof(cl_uint)},
+        {&l->state, (WL_SEL_PASSES + 1) * 4 * sizeof(cl_uint)},
         {&l->totals, (size_t)l->groups * 2 * sizeof(cl_uint)},
         {&l->out_index, t * sizeof(cl_uint)},
         {&l->out_rgb, 3 * t * sizeof(float)},
@@ -258,7 +256,7 @@ wl_result wl_lighting_select(wl_lighting l, size_t k, wl_select_scheme scheme,
                              sizeof(cl_mem), &l->weights, sizeof n, &n, sizeof total, &total,
                              sizeof sch, &sch, sizeof(cl_mem), &l->keys));
         WL_CHECK(wl_launch_1d(ctx, kk, l->total, 0));
-        for (cl_uint pass = 0; pass < SEL_PASSES; pass++) {
+        for (cl_uint pass = 0; pass < WL_SEL_PASSES; pass++) {
             WL_CHECK(wl_set_args(ctx, kh, "wl_select_hist", 6, sizeof(cl_mem), &l->keys,
                                  sizeof total, &total, sizeof ck, &ck, sizeof pass, &pass,
                                  sizeof(cl_mem), &l->hist, sizeof(cl_mem), &l->state));

@@ -10,7 +10,7 @@ set(_wl_fuzz_targets wlt:internal journal:internal sh:internal miss:internal sce
   env:public)
 
 function(_wl_fuzz_link target how)
-  target_include_directories(${target} PRIVATE ${_wl_fuzz} ${PROJECT_SOURCE_DIR}/lib
+  target_include_directories(${target} PRIVATE ${_wl_fuzz} ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}/kernels
     ${PROJECT_SOURCE_DIR}/include)
   if(how STREQUAL "public")
     target_link_libraries(${target} PRIVATE wavelight::wavelight m)

@@ -1,7 +1,9 @@
 /* The device layer: platform and device enumeration and selection, the context and its queue,
- * error messages, and the per-context cache of built programs and kernels. */
+ * error messages, the per-context cache of built programs and kernels, and the per-context state
+ * slots that modules own (wl_module_state). */
 #define _POSIX_C_SOURCE 200809L
 #include <ctype.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -268,7 +270,11 @@ wl_result wl_context_create(const wl_context_options *opts, wl_context *out)
     WL_CHECK(select_device(selector, devs, n, &chosen));
 
     wl_context ctx = calloc(1, sizeof *ctx);
-    if (!ctx) return wl_fail(NULL, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+    if (ctx) ctx->programs = calloc(wl_kernel_source_count, sizeof *ctx->programs);
+    if (!ctx || !ctx->programs) {
+        free(ctx);
+        return wl_fail(NULL, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
+    }
     ctx->refcount = 1;
     ctx->platform = devs[chosen].platform;
     ctx->device = devs[chosen].device;
@@ -295,10 +301,17 @@ void wl_context_retain(wl_context ctx)
 void wl_context_release(wl_context ctx)
 {
     if (!ctx || --ctx->refcount > 0) return;
-    wl_haar_release_scratch(ctx);
-    for (unsigned i = 0; i < ctx->kernel_count; i++) clReleaseKernel(ctx->kernels[i].kernel);
-    for (unsigned i = 0; i < WL_MAX_PROGRAMS; i++)
+    for (size_t i = ctx->module_count; i-- > 0;) {
+        const wl_module_slot *m = &ctx->modules[i];
+        if (m->desc->destroy) m->desc->destroy(ctx, m->state);
+        free(m->state);
+    }
+    free(ctx->modules);
+    for (size_t i = 0; i < ctx->kernel_count; i++) clReleaseKernel(ctx->kernels[i].kernel);
+    free(ctx->kernels);
+    for (unsigned i = 0; i < wl_kernel_source_count; i++)
         if (ctx->programs[i]) clReleaseProgram(ctx->programs[i]);
+    free(ctx->programs);
     if (ctx->queue) {
         clFinish(ctx->queue);
         clReleaseCommandQueue(ctx->queue);
@@ -390,29 +403,67 @@ wl_result wl_build_program(wl_context ctx, const char *name, const char *src, si
     return WL_OK;
 }
 
+/* Makes room for one more element in a table of *cap elements of `size` bytes (doubling). */
+static int grow(void **table, size_t *cap, size_t count, size_t size)
+{
+    if (count < *cap) return 1;
+    size_t want = *cap ? 2 * *cap : 16;
+    if (want > SIZE_MAX / size) return 0;
+    void *t = realloc(*table, want * size);
+    if (!t) return 0;
+    *table = t;
+    *cap = want;
+    return 1;
+}
+
 wl_result wl_get_kernel(wl_context ctx, const char *program, const char *name, cl_kernel *out)
 {
-    for (unsigned i = 0; i < ctx->kernel_count; i++)
-        if (strcmp(ctx->kernels[i].name, name) == 0) {
+    int index = find_source(program);
+    if (index < 0)
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "no kernel program \"%s\" is embedded", program);
+    for (size_t i = 0; i < ctx->kernel_count; i++)
+        if (ctx->kernels[i].program == (unsigned)index && strcmp(ctx->kernels[i].name, name) == 0) {
             *out = ctx->kernels[i].kernel;
             return WL_OK;
         }
-    int index = find_source(program);
-    if (index < 0 || index >= WL_MAX_PROGRAMS)
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "no kernel program \"%s\" is embedded", program);
     if (!ctx->programs[index])
         WL_CHECK(wl_build_program(ctx, wl_kernel_sources[index].name,
                                   (const char *)wl_kernel_sources[index].data,
                                   wl_kernel_sources[index].size, &ctx->programs[index]));
-    if (ctx->kernel_count == WL_MAX_KERNELS)
-        return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "kernel cache full (WL_MAX_KERNELS)");
+    void *table = ctx->kernels;
+    int grown = grow(&table, &ctx->kernel_cap, ctx->kernel_count, sizeof *ctx->kernels);
+    ctx->kernels = table;
+    if (!grown) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory for kernel %s", name);
     cl_int err;
     cl_kernel k = clCreateKernel(ctx->programs[index], name, &err);
     if (err != CL_SUCCESS) return wl_cl_fail(ctx, err, name);
+    ctx->kernels[ctx->kernel_count].program = (unsigned)index;
     ctx->kernels[ctx->kernel_count].name = name;
     ctx->kernels[ctx->kernel_count].kernel = k;
     ctx->kernel_count++;
     *out = k;
+    return WL_OK;
+}
+
+/* ---- Per-context module state --------------------------------------------------------------- */
+
+wl_result wl_module_state(wl_context ctx, const wl_module_desc *m, void **out)
+{
+    for (size_t i = 0; i < ctx->module_count; i++)
+        if (ctx->modules[i].desc == m) {
+            *out = ctx->modules[i].state;
+            return WL_OK;
+        }
+    void *table = ctx->modules;
+    int grown = grow(&table, &ctx->module_cap, ctx->module_count, sizeof *ctx->modules);
+    ctx->modules = table;
+    void *state = grown ? calloc(1, m->size ? m->size : 1) : NULL;
+    if (!state)
+        return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory for the %s state", m->name);
+    ctx->modules[ctx->module_count].desc = m;
+    ctx->modules[ctx->module_count].state = state;
+    ctx->module_count++;
+    *out = state;
     return WL_OK;
 }
 

@@ -14,8 +14,6 @@
 extern "C" {
 #endif
 
-#define WL_MAX_PROGRAMS 16
-#define WL_MAX_KERNELS 64
 #define WL_MESSAGE_MAX 8192
 /* The largest image the library reads (environments): 16384 x 8192, the largest lat-long HDRIs
  * published, is 2^27 pixels; at 4 float channels that is 2 GiB while it is read. */
@@ -24,9 +22,23 @@ extern "C" {
 #define WL_PI 3.14159265358979323846
 
 typedef struct wl_kernel_slot {
+    unsigned program;   /* index into wl_kernel_sources */
     const char *name;   /* static string */
     cl_kernel kernel;
 } wl_kernel_slot;
+
+/* What a module keeps per context (wl_module_state): its description is the key. */
+typedef struct wl_module_desc {
+    const char *name;                             /* the module, for messages */
+    size_t size;                                  /* bytes of state, zeroed when created */
+    void (*destroy)(wl_context ctx, void *state); /* frees what the state holds (not the state
+                                                     itself), at wl_context_release; may be NULL */
+} wl_module_desc;
+
+typedef struct wl_module_slot {
+    const wl_module_desc *desc;
+    void *state;
+} wl_module_slot;
 
 /* A context is used by one thread at a time (like an OpenCL command queue owner). */
 struct wl_context_t {
@@ -36,14 +48,19 @@ struct wl_context_t {
     cl_context cl;
     cl_command_queue queue;
     wl_device_desc desc;
-    cl_program programs[WL_MAX_PROGRAMS]; /* by index into wl_kernel_sources, built lazily */
-    wl_kernel_slot kernels[WL_MAX_KERNELS];
-    unsigned kernel_count;
-    cl_mem haar_scratch[2]; /* owned by lib/wavelet/haar.c: ping-pong low-pass images */
-    size_t haar_scratch_bytes;
+    cl_program *programs;    /* wl_kernel_source_count, by index into wl_kernel_sources, built lazily */
+    wl_kernel_slot *kernels; /* kernel_count of kernel_cap, grown as kernels are first used */
+    size_t kernel_count, kernel_cap;
+    wl_module_slot *modules; /* module_count of module_cap, in order of creation */
+    size_t module_count, module_cap;
     wl_result last_error;
     char message[WL_MESSAGE_MAX];
 };
+
+/* The state module m keeps on ctx, created (m->size bytes, zeroed) on first use and released
+ * with the context (m->destroy first, modules in reverse order of creation, before the context's
+ * kernels, programs and queue). The context knows nothing of what it holds. */
+wl_result wl_module_state(wl_context ctx, const wl_module_desc *m, void **out);
 
 struct wl_buffer_t {
     wl_context ctx; /* retained */
@@ -112,8 +129,6 @@ wl_result wl_haar_forward_mem(wl_context ctx, unsigned n, size_t count, cl_mem i
 /* Inverse of the above: planar coefficients in, texels written with the given strides. */
 wl_result wl_haar_inverse_mem(wl_context ctx, unsigned n, size_t count, cl_mem in, cl_mem out,
                               size_t out_signal_stride, size_t out_elem_stride);
-/* Releases the context's Haar scratch buffers (called by wl_context_release). */
-void wl_haar_release_scratch(wl_context ctx);
 
 /* ---- Cubemaps (lib/sphere/cubemap.c) ---- */
 struct wl_cubemap_t {

@@ -1,6 +1,6 @@
-/* Haar wavelets on the device: plans the tile passes of kernels/wavelet/haar.cl, owns the context's
- * low-pass scratch images, validates arguments, and provides the host-memory, wl_buffer and
- * internal cl_mem entry points plus wl_haar_support_area. */
+/* Haar wavelets on the device: plans the tile passes of kernels/wavelet/haar.cl, owns its
+ * per-context low-pass scratch images (a wl_module_state slot), validates arguments, and provides
+ * the host-memory, wl_buffer and internal cl_mem entry points plus wl_haar_support_area. */
 #include <stdint.h>
 #include <stdlib.h>
 
@@ -45,15 +45,19 @@ static unsigned plan_passes(unsigned n, unsigned levels[WL_HAAR_MAX_PASSES])
     return passes;
 }
 
-void wl_haar_release_scratch(wl_context ctx)
+/* What the Haar keeps per context: the ping-pong low-pass images between passes. */
+typedef struct haar_state {
+    cl_mem scratch[2];
+} haar_state;
+
+static void haar_state_destroy(wl_context ctx, void *state)
 {
-    if (!ctx) return;
-    for (int i = 0; i < 2; i++) {
-        wl_mem_free(ctx->haar_scratch[i]);
-        ctx->haar_scratch[i] = NULL;
-    }
-    ctx->haar_scratch_bytes = 0;
+    (void)ctx;
+    haar_state *h = state;
+    for (int i = 0; i < 2; i++) wl_mem_free(h->scratch[i]);
 }
+
+static const wl_module_desc haar_module = {"Haar scratch", sizeof(haar_state), haar_state_destroy};
 
 static size_t mem_size(cl_mem m)
 {
@@ -62,17 +66,22 @@ static size_t mem_size(cl_mem m)
     return size;
 }
 
-/* Grows scratch image i to at least need[i] bytes; the queue is in order, so a buffer released
- * here outlives the kernels already queued on it (OpenCL defers the release). */
-static wl_result ensure_scratch(wl_context ctx, const size_t need[2])
+/* Grows ctx's scratch image i to at least need[i] bytes and returns the images in scratch; the
+ * queue is in order, so a buffer released here outlives the kernels already queued on it
+ * (OpenCL defers the release). */
+static wl_result ensure_scratch(wl_context ctx, const size_t need[2], cl_mem scratch[2])
 {
+    void *state;
+    WL_CHECK(wl_module_state(ctx, &haar_module, &state));
+    haar_state *h = state;
     for (int i = 0; i < 2; i++) {
-        if (need[i] == 0 || mem_size(ctx->haar_scratch[i]) >= need[i]) continue;
-        wl_mem_free(ctx->haar_scratch[i]);
-        ctx->haar_scratch[i] = NULL;
-        WL_CHECK(wl_mem_alloc(ctx, need[i], &ctx->haar_scratch[i]));
+        if (need[i] == 0 || mem_size(h->scratch[i]) >= need[i]) continue;
+        wl_mem_free(h->scratch[i]);
+        h->scratch[i] = NULL;
+        WL_CHECK(wl_mem_alloc(ctx, need[i], &h->scratch[i]));
     }
-    ctx->haar_scratch_bytes = mem_size(ctx->haar_scratch[0]) + mem_size(ctx->haar_scratch[1]);
+    scratch[0] = h->scratch[0];
+    scratch[1] = h->scratch[1];
     return WL_OK;
 }
 
@@ -166,7 +175,8 @@ wl_result wl_haar_forward_mem(wl_context ctx, unsigned n, size_t count, cl_mem i
         size_t b = scratch_bytes(count, m);
         if (b > need[p % 2]) need[p % 2] = b;
     }
-    WL_CHECK(ensure_scratch(ctx, need));
+    cl_mem scratch[2];
+    WL_CHECK(ensure_scratch(ctx, need, scratch));
 
     cl_uint cn = n;
     m = n;
@@ -176,11 +186,11 @@ wl_result wl_haar_forward_mem(wl_context ctx, unsigned n, size_t count, cl_mem i
         const char *name = use_strip ? "wl_haar_fwd_strip4" : fwd_names[levels[p]];
         WL_CHECK(wl_get_kernel(ctx, "haar", name, &k));
         unsigned mo = m >> levels[p];
-        cl_mem src = p == 0 ? in : ctx->haar_scratch[(p - 1) % 2];
+        cl_mem src = p == 0 ? in : scratch[(p - 1) % 2];
         cl_ulong src_sig = p == 0 ? in_signal_stride : (cl_ulong)WL_FACES * m * m;
         cl_ulong src_elem = p == 0 ? in_elem_stride : 1;
         int last = p + 1 == passes;
-        cl_mem dst = last ? out : ctx->haar_scratch[p % 2];
+        cl_mem dst = last ? out : scratch[p % 2];
         cl_ulong dst_sig = last ? (cl_ulong)WL_FACES * n * n : (cl_ulong)WL_FACES * mo * mo;
         cl_ulong dst_face = last ? (cl_ulong)n * n : (cl_ulong)mo * mo;
         cl_uint dst_row = last ? n : mo;
@@ -218,7 +228,8 @@ wl_result wl_haar_inverse_mem(wl_context ctx, unsigned n, size_t count, cl_mem i
         size_t b = scratch_bytes(count, size[p]);
         if (b > need[(p - 1) % 2]) need[(p - 1) % 2] = b;
     }
-    WL_CHECK(ensure_scratch(ctx, need));
+    cl_mem scratch[2];
+    WL_CHECK(ensure_scratch(ctx, need, scratch));
 
     cl_uint cn = n;
     for (unsigned p = passes; p-- > 0;) {
@@ -227,11 +238,11 @@ wl_result wl_haar_inverse_mem(wl_context ctx, unsigned n, size_t count, cl_mem i
         WL_CHECK(wl_get_kernel(ctx, "haar", name, &k));
         unsigned m = size[p], mi = size[p + 1];
         int coarsest = p + 1 == passes, finest = p == 0;
-        cl_mem lo = coarsest ? in : ctx->haar_scratch[p % 2];
+        cl_mem lo = coarsest ? in : scratch[p % 2];
         cl_ulong lo_sig = coarsest ? (cl_ulong)WL_FACES * n * n : (cl_ulong)WL_FACES * mi * mi;
         cl_ulong lo_face = coarsest ? (cl_ulong)n * n : (cl_ulong)mi * mi;
         cl_uint lo_row = coarsest ? n : mi;
-        cl_mem dst = finest ? out : ctx->haar_scratch[(p - 1) % 2];
+        cl_mem dst = finest ? out : scratch[(p - 1) % 2];
         cl_ulong dst_sig = finest ? out_signal_stride : (cl_ulong)WL_FACES * m * m;
         cl_ulong dst_elem = finest ? out_elem_stride : 1;
         cl_uint cm = m, lt = log2u(mi);

@@ -49,6 +49,16 @@ enum {
 
 WL_API const char *wl_result_name(wl_result r); /* static string, e.g. "WL_ERROR_IO" */
 
+/* ---- Structs with a size ------------------------------------------------------------------
+ * Option structs (inputs) and info and stats structs (outputs, "set by the caller") start with
+ * size_t size = sizeof the struct as the caller's wavelight.h declares it (the _DEFAULT
+ * initializers set it). Fields are only ever appended, and one rule holds at every entry point:
+ * any size from the struct's first version up to this library's sizeof is accepted; input fields
+ * past the caller's size take their defaults, output fields past it are not written. A size
+ * smaller than the first version's, or larger than the library knows (a header newer than the
+ * library), fails with WL_ERROR_INVALID_ARGUMENT and a message giving both sizes. Fields marked
+ * "(later)" were appended after the first version. */
+
 /* ---- Context: one OpenCL device, its queue, its built kernels, its last error ---------- */
 
 typedef struct wl_context_t *wl_context;
@@ -422,6 +432,7 @@ typedef struct wl_transport_info {
     double envmap_scale;
     double envmap_to_world[16];
     uint64_t job_hash;           /* the precompute's checksum of its inputs */
+    /* (later) from here on */
     unsigned film_width, film_height; /* vertex mode: the scene's film (0 x 0 in files of earlier
                                          builds); image mode: 0 (the film is width x height) */
     int32_t has_constant;        /* 1: the scene's environment is constant_radiance (a constant
@@ -450,7 +461,7 @@ typedef struct wl_relight_stats {
     double resolve_ms;     /* the pixels the product leaves: background only, or rows in two
                               tiles (the product writes the others) */
     double total_ms;       /* the whole call, transfers included */
-    uint64_t bytes_streamed; /* by the product: slabs, entries and matched column descriptors,
+    uint64_t bytes_streamed; /* (later) by the product: slabs, entries and matched column descriptors,
                                 row factors read, and the pixels or row sums written */
 } wl_relight_stats;
 
@@ -528,7 +539,7 @@ typedef struct wl_precompute_options {
     void *progress_user;
     wl_rows_fn rows;        /* may be NULL */
     void *rows_user;
-    unsigned sh_terms;      /* K = L^2 <= 1024: also project every row onto K real SH into
+    unsigned sh_terms;      /* (later) K = L^2 <= 1024: also project every row onto K real SH into
                                out_path + ".sh" (wl_sh_transport_load); 0: no ".sh" */
 } wl_precompute_options;
 

@@ -6,6 +6,7 @@ add_library(wavelight SHARED
   core/context.c
   core/buffer.c
   core/diag.c
+  core/options.c
   io/mapped_file.c
   formats/wlt.c
   formats/miss.c

@@ -260,9 +260,10 @@ wl_result wl_context_create(const wl_context_options *opts, wl_context *out)
 {
     if (!out) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "wl_context_create: out is NULL");
     *out = NULL;
-    if (opts && opts->size < sizeof(size_t))
-        return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "wl_context_create: opts->size is not set");
-    const char *selector = (opts && opts->device) ? opts->device : getenv("WAVELIGHT_DEVICE");
+    wl_context_options o = WL_CONTEXT_OPTIONS_DEFAULT;
+    WL_CHECK(wl_options_copy(NULL, "wl_context_create: opts", "wl_context_options", &o, sizeof o,
+                             sizeof o, opts));
+    const char *selector = o.device ? o.device : getenv("WAVELIGHT_DEVICE");
 
     device_entry devs[WL_MAX_DEVICES];
     unsigned n = 0, chosen = 0;

@@ -91,6 +91,21 @@ const char *wl_cl_error_name(cl_int err);
         if (wl_r_ != WL_OK) return wl_r_;                                               \
     } while (0)
 
+/* ---- Structs that start with size_t size (lib/core/options.c; the rule: include/wavelight.h) ----
+ * min_size is the size of the struct's first version (offsetof the first field added later, or
+ * sizeof the struct when it has had one version); what names the call and argument in messages
+ * ("wl_scene_load: opts"), type the struct ("wl_scene_options"). */
+/* An input: dst (dst_size bytes) holds the defaults; src, if not NULL, must have a size in
+ * [min_size, dst_size], and its fields up to that size replace the defaults (dst->size stays). */
+wl_result wl_options_copy(wl_context ctx, const char *what, const char *type, void *dst,
+                          size_t dst_size, size_t min_size, const void *src);
+/* An output: out must not be NULL and must have a size in [min_size, full_size]. */
+wl_result wl_options_check(wl_context ctx, const char *what, const char *type, const void *out,
+                           size_t full_size, size_t min_size);
+/* Writes full's fields (a whole struct of the library's size) into out up to out->size, which it
+ * keeps; call after wl_options_check. */
+void wl_options_store(void *out, const void *full);
+
 /* Builds the OpenCL source src (kernels/common.cl prepended) as the program `name`; on failure
  * the message names kernels/<name>.cl and the device, and carries the device's build log. */
 wl_result wl_build_program(wl_context ctx, const char *name, const char *src, size_t len,

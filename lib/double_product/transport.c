@@ -5,6 +5,7 @@
 #define _DEFAULT_SOURCE /* MADV_HUGEPAGE */
 #include <errno.h>
 #include <fcntl.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
@@ -281,41 +282,42 @@ wl_result wl_transport_get_info(wl_transport t, wl_transport_info *out)
     if (!t || !out)
         return wl_fail(t ? t->ctx : NULL, WL_ERROR_INVALID_ARGUMENT,
                        "wl_transport_get_info: NULL argument");
-    if (out->size != sizeof *out)
-        return wl_fail(t->ctx, WL_ERROR_INVALID_ARGUMENT,
-                       "wl_transport_get_info: info.size is %zu, expected sizeof(wl_transport_info) "
-                       "= %zu", out->size, sizeof *out);
-    memset(out, 0, sizeof *out);
-    out->size = sizeof *out;
+    /* The first version ended at job_hash. */
+    WL_CHECK(wl_options_check(t->ctx, "wl_transport_get_info: info", "wl_transport_info", out,
+                              sizeof *out, offsetof(wl_transport_info, film_width)));
+    wl_transport_info full, *info = &full;
+    memset(info, 0, sizeof *info);
+    info->size = sizeof *info;
     const wl_wlt_meta *m = &t->meta;
-    out->mode = (int32_t)m->mode;
-    out->n = m->n;
-    out->width = m->width;
-    out->height = m->height;
-    out->rows = t->rows;
-    out->pixels = t->pixels;
-    out->pixels_with_rows = t->pixels_with_rows;
-    out->tiles = t->tiles;
-    out->tile_rows = m->tile_rows;
-    out->nnz = t->nnz;
-    out->bytes = t->bytes;
-    out->threshold = m->threshold;
-    out->quantization = (int32_t)t->quantization;
-    out->index_bytes = t->index_bytes;
-    memcpy(out->camera_to_world, m->camera_to_world, sizeof out->camera_to_world);
-    out->fov_x_degrees = m->fov_x * 180.0 / WL_PI; /* the file holds radians */
-    out->near_clip = m->near_clip;
-    out->far_clip = m->far_clip;
-    out->envmap = t->meta.envmap;
-    out->envmap_scale = m->envmap_scale;
-    memcpy(out->envmap_to_world, m->envmap_to_world, sizeof out->envmap_to_world);
-    out->job_hash = m->job_hash;
-    out->film_width = m->film_width;
-    out->film_height = m->film_height;
-    out->has_constant = (int32_t)m->constant;
-    for (int c = 0; c < 3; c++) out->constant_radiance[c] = m->constant_rgb[c];
-    out->principal_offset[0] = m->principal_offset[0];
-    out->principal_offset[1] = m->principal_offset[1];
+    info->mode = (int32_t)m->mode;
+    info->n = m->n;
+    info->width = m->width;
+    info->height = m->height;
+    info->rows = t->rows;
+    info->pixels = t->pixels;
+    info->pixels_with_rows = t->pixels_with_rows;
+    info->tiles = t->tiles;
+    info->tile_rows = m->tile_rows;
+    info->nnz = t->nnz;
+    info->bytes = t->bytes;
+    info->threshold = m->threshold;
+    info->quantization = (int32_t)t->quantization;
+    info->index_bytes = t->index_bytes;
+    memcpy(info->camera_to_world, m->camera_to_world, sizeof info->camera_to_world);
+    info->fov_x_degrees = m->fov_x * 180.0 / WL_PI; /* the file holds radians */
+    info->near_clip = m->near_clip;
+    info->far_clip = m->far_clip;
+    info->envmap = t->meta.envmap;
+    info->envmap_scale = m->envmap_scale;
+    memcpy(info->envmap_to_world, m->envmap_to_world, sizeof info->envmap_to_world);
+    info->job_hash = m->job_hash;
+    info->film_width = m->film_width;
+    info->film_height = m->film_height;
+    info->has_constant = (int32_t)m->constant;
+    for (int c = 0; c < 3; c++) info->constant_radiance[c] = m->constant_rgb[c];
+    info->principal_offset[0] = m->principal_offset[0];
+    info->principal_offset[1] = m->principal_offset[1];
+    wl_options_store(out, info);
     return WL_OK;
 }
 
@@ -358,10 +360,12 @@ static wl_result relight_run(wl_transport t, wl_lighting l, cl_mem bg, cl_mem ou
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
                        "%s: the lighting is for cube size %u but the transport for %u", fn,
                        wl_lighting_cube_size(l), t->meta.n);
-    if (stats && stats->size != sizeof *stats)
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
-                       "%s: stats.size is %zu, expected sizeof(wl_relight_stats) = %zu", fn,
-                       stats->size, sizeof *stats);
+    char what[64];
+    snprintf(what, sizeof what, "%s: stats", fn);
+    /* The first version ended before bytes_streamed. */
+    if (stats)
+        WL_CHECK(wl_options_check(ctx, what, "wl_relight_stats", stats, sizeof *stats,
+                                  offsetof(wl_relight_stats, bytes_streamed)));
     cl_mem sel_index, sel_rgb;
     size_t count;
     WL_CHECK(wl_lighting_device_selection(l, &sel_index, &sel_rgb, &count));
@@ -421,14 +425,16 @@ static wl_result relight_run(wl_transport t, wl_lighting l, cl_mem bg, cl_mem ou
          * across two tiles its sum (16). */
         t->last_rows_bytes = (uint64_t)t->rows * 20 + (uint64_t)t->fused_pixels * (bg ? 32 : 20) +
                              (uint64_t)t->straddle_rows * 16;
-        stats->terms = count;
-        stats->nnz_touched = touched;
-        stats->product_ms = 1e3 * (t1 - t0);
-        stats->resolve_ms = 1e3 * (t2 - t1);
-        stats->total_ms = 1e3 * (t2 - t0);
-        /* Fields added after the first release are filled only when the caller's struct has them. */
-        if (stats->size >= offsetof(wl_relight_stats, bytes_streamed) + sizeof stats->bytes_streamed)
-            stats->bytes_streamed = payload + t->last_rows_bytes;
+        wl_relight_stats full;
+        memset(&full, 0, sizeof full);
+        full.terms = count;
+        full.nnz_touched = touched;
+        full.product_ms = 1e3 * (t1 - t0);
+        full.resolve_ms = 1e3 * (t2 - t1);
+        full.total_ms = 1e3 * (t2 - t0);
+        full.bytes_streamed = payload + t->last_rows_bytes;
+        /* Fields added after the caller's version are not written. */
+        wl_options_store(stats, &full);
     }
     return WL_OK;
 }

@@ -1634,12 +1634,8 @@ wl_result wl_scene_load(wl_context ctx, const char *path, const wl_scene_options
     if (!ctx || !path || !out)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_scene_load: NULL argument");
     wl_scene_options o = WL_SCENE_OPTIONS_DEFAULT;
-    if (opts) {
-        if (opts->size < sizeof(size_t) || opts->size > sizeof o)
-            return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_scene_load: bad options size %zu",
-                           opts->size);
-        memcpy(&o, opts, opts->size);
-    }
+    WL_CHECK(wl_options_copy(ctx, "wl_scene_load: opts", "wl_scene_options", &o, sizeof o, sizeof o,
+                             opts));
     if (o.sphere_max_error == 0.0) o.sphere_max_error = 1e-3;
     if (!(o.sphere_max_error >= 1e-6 && o.sphere_max_error <= 0.5))
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
@@ -1698,12 +1694,12 @@ wl_result wl_scene_load(wl_context ctx, const char *path, const wl_scene_options
 
 wl_result wl_scene_get_info(wl_scene s, wl_scene_info *out)
 {
-    if (!s || !out || out->size < sizeof(size_t) || out->size > sizeof *out)
-        return wl_fail(s ? s->ctx : NULL, WL_ERROR_INVALID_ARGUMENT,
-                       "wl_scene_get_info: NULL argument or bad size");
+    if (!s) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "wl_scene_get_info: scene is NULL");
+    WL_CHECK(wl_options_check(s->ctx, "wl_scene_get_info: out", "wl_scene_info", out, sizeof *out,
+                              sizeof *out));
     wl_scene_info i;
     memset(&i, 0, sizeof i);
-    i.size = out->size;
+    i.size = sizeof i;
     i.width = s->camera.width;
     i.height = s->camera.height;
     i.fov_x_degrees = s->camera.fov_x * 180.0 / WL_PI;
@@ -1720,7 +1716,7 @@ wl_result wl_scene_get_info(wl_scene s, wl_scene_info *out)
         wl_mat4_identity(i.envmap_to_world);
     if (s->emitter.type == WL_EMITTER_TYPE_CONSTANT)
         memcpy(i.constant_radiance, s->emitter.radiance, sizeof i.constant_radiance);
-    memcpy(out, &i, out->size);
+    wl_options_store(out, &i);
     return WL_OK;
 }
 

@@ -274,9 +274,10 @@ wl_result wl_cubemap_load_latlong(wl_context ctx, const char *path, unsigned n,
     *out = NULL;
     if (!ctx || !path)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_cubemap_load_latlong: NULL argument");
-    if (opts && opts->size < sizeof(size_t))
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_cubemap_load_latlong: opts->size is not set");
-    int clamp = opts && opts->size >= offsetof(wl_env_options, clamp) + sizeof(int) && opts->clamp;
+    wl_env_options o = WL_ENV_OPTIONS_DEFAULT;
+    WL_CHECK(wl_options_copy(ctx, "wl_cubemap_load_latlong: opts", "wl_env_options", &o, sizeof o,
+                             sizeof o, opts));
+    int clamp = o.clamp != 0;
     WL_CHECK(wl_check_cube_size(ctx, n));
 
     wl_env_report rep;

@@ -377,11 +377,11 @@ wl_result wl_reference_render(wl_scene scene, const wl_reference_options *opts, 
     if (!scene) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "wl_reference_render: scene is NULL");
     const struct wl_scene_t *s = scene;
     wl_context ctx = s->ctx;
-    if (!opts || !rgb_out || opts->size < sizeof(size_t) || opts->size > sizeof(wl_reference_options))
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
-                       "wl_reference_render: NULL argument or bad options size");
+    if (!opts || !rgb_out)
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_reference_render: opts or rgb_out is NULL");
     wl_reference_options o = WL_REFERENCE_OPTIONS_DEFAULT;
-    memcpy(&o, opts, opts->size);
+    WL_CHECK(wl_options_copy(ctx, "wl_reference_render: opts", "wl_reference_options", &o,
+                             sizeof o, sizeof o, opts));
     WL_CHECK(wl_check_cube_size(ctx, o.cube));
     if (o.samples < 1 || o.samples > WL_MAX_SAMPLES)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "samples %u is outside [1, %d]", o.samples,

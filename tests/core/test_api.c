@@ -1,7 +1,11 @@
 /* The C API contract: versions, result names, context creation and its errors, device
- * buffers and their bounds, and that failures leave a message instead of crashing. */
+ * buffers and their bounds, the one rule for structs with a size, and that failures leave a
+ * message instead of crashing. */
+#include <stddef.h>
+#include <stdlib.h>
 #include <string.h>
 
+#include "test_capture.h"
 #include "wl_test.h"
 
 static void test_version(void)
@@ -101,6 +105,204 @@ static void test_bandwidth(void)
     wl_context_release(ctx);
 }
 
+/* ---- Structs with a size (include/wavelight.h): older structs are taken, fields past their
+ * size take defaults (inputs) or stay untouched (outputs); too small or too large is refused ---- */
+
+/* A struct with room behind it, so that a caller can claim a newer, larger version. */
+#define WL_BIGGER(type)       \
+    struct {                  \
+        type s;               \
+        unsigned char more[64]; \
+    }
+
+/* Bytes [from, to) of p all hold b: an output the library must not have written. */
+static int untouched(const void *p, size_t from, size_t to, unsigned char b)
+{
+    const unsigned char *c = p;
+    for (size_t i = from; i < to; i++)
+        if (c[i] != b) return 0;
+    return 1;
+}
+
+static int refused(wl_context ctx, wl_result r, const char *type, const char *why)
+{
+    const char *msg = wl_last_error_message(ctx);
+    return r == WL_ERROR_INVALID_ARGUMENT && strstr(msg, type) && strstr(msg, why);
+}
+
+static void test_struct_sizes_context(void)
+{
+    wl_context c = NULL;
+    wl_context_options co = WL_CONTEXT_OPTIONS_DEFAULT;
+    CHECK_OK(NULL, wl_context_create(&co, &c));
+    wl_context_release(c);
+    c = NULL;
+    co.size = sizeof(size_t); /* less than its first version */
+    CHECK(refused(NULL, wl_context_create(&co, &c), "wl_context_options", "first") && !c);
+    WL_BIGGER(wl_context_options) big;
+    memset(&big, 0, sizeof big);
+    big.s.size = sizeof big;
+    CHECK(refused(NULL, wl_context_create(&big.s, &c), "wl_context_options", "newer") && !c);
+}
+
+static void test_struct_sizes(void)
+{
+    char e2e[1024], tmp[1024], path[1200], wlt[1200];
+    if (!wl_test_dirs(e2e, sizeof e2e, tmp, sizeof tmp, "api-tests")) {
+        wl_test_failures++;
+        return;
+    }
+    wl_context ctx = wl_test_context();
+
+    /* wl_cubemap_load_latlong: a missing file fails after the size check, with WL_ERROR_IO. */
+    snprintf(path, sizeof path, "%s/no-such-environment.exr", tmp);
+    wl_cubemap cube = NULL;
+    wl_env_options eo = WL_ENV_OPTIONS_DEFAULT;
+    CHECK_ERR(ctx, wl_cubemap_load_latlong(ctx, path, 4, &eo, &cube, NULL), WL_ERROR_IO);
+    eo.size = sizeof(size_t);
+    CHECK(refused(ctx, wl_cubemap_load_latlong(ctx, path, 4, &eo, &cube, NULL), "wl_env_options",
+                  "first"));
+    WL_BIGGER(wl_env_options) ebig;
+    memset(&ebig, 0, sizeof ebig);
+    ebig.s.size = sizeof ebig;
+    CHECK(refused(ctx, wl_cubemap_load_latlong(ctx, path, 4, &ebig.s, &cube, NULL),
+                  "wl_env_options", "newer"));
+
+    /* wl_scene_load, wl_scene_get_info. */
+    snprintf(path, sizeof path, "%s/plane.xml", e2e);
+    wl_scene s = NULL;
+    wl_scene_options so = WL_SCENE_OPTIONS_DEFAULT;
+    so.size = sizeof(size_t);
+    CHECK(refused(ctx, wl_scene_load(ctx, path, &so, &s), "wl_scene_options", "first") && !s);
+    WL_BIGGER(wl_scene_options) sbig;
+    memset(&sbig, 0, sizeof sbig);
+    sbig.s.size = sizeof sbig;
+    CHECK(refused(ctx, wl_scene_load(ctx, path, &sbig.s, &s), "wl_scene_options", "newer") && !s);
+    so.size = sizeof so;
+    CHECK_OK(ctx, wl_scene_load(ctx, path, &so, &s));
+    if (!s) {
+        wl_context_release(ctx);
+        return;
+    }
+    WL_BIGGER(wl_scene_info) si;
+    memset(&si, 0, sizeof si);
+    si.s.size = sizeof(size_t);
+    CHECK(refused(ctx, wl_scene_get_info(s, &si.s), "wl_scene_info", "first"));
+    si.s.size = sizeof si;
+    CHECK(refused(ctx, wl_scene_get_info(s, &si.s), "wl_scene_info", "newer"));
+    si.s.size = sizeof si.s;
+    CHECK_OK(ctx, wl_scene_get_info(s, &si.s));
+    CHECK(si.s.size == sizeof si.s && si.s.width == 8 && si.s.height == 8);
+
+    /* wl_reference_render. */
+    float *rgb = calloc(8 * 8 * 3, sizeof *rgb);
+    wl_reference_options ro = WL_REFERENCE_OPTIONS_DEFAULT;
+    ro.cube = 4;
+    ro.size = sizeof(size_t);
+    CHECK(refused(ctx, wl_reference_render(s, &ro, rgb), "wl_reference_options", "first"));
+    WL_BIGGER(wl_reference_options) rbig;
+    memset(&rbig, 0, sizeof rbig);
+    rbig.s = ro;
+    rbig.s.size = sizeof rbig;
+    CHECK(refused(ctx, wl_reference_render(s, &rbig.s, rgb), "wl_reference_options", "newer"));
+    ro.size = sizeof ro;
+    CHECK_OK(ctx, wl_reference_render(s, &ro, rgb));
+    CHECK(rgb[0] > 0.0f);
+
+    /* wl_precompute and wl_bench_rays: the first version had no sh_terms; what lies past the
+     * caller's size (here a K that is not a square) must not be read. */
+    snprintf(wlt, sizeof wlt, "%s/sizes.wlt", tmp);
+    WL_BIGGER(wl_precompute_options) po;
+    memset(&po, 0, sizeof po);
+    wl_precompute_options pdef = WL_PRECOMPUTE_OPTIONS_DEFAULT;
+    po.s = pdef;
+    po.s.cube = 4;
+    po.s.sh_terms = 77;
+    po.s.size = sizeof po;
+    CHECK(refused(ctx, wl_precompute(s, wlt, &po.s, NULL), "", "size"));
+    WL_BIGGER(wl_precompute_stats) pst;
+    memset(&pst, 0, sizeof pst);
+    pst.s.size = sizeof pst;
+    po.s.size = offsetof(wl_precompute_options, sh_terms);
+    CHECK(refused(ctx, wl_precompute(s, wlt, &po.s, &pst.s), "", "size"));
+    WL_BIGGER(wl_ray_bench) rb;
+    memset(&rb, 0, sizeof rb);
+    rb.s.size = sizeof rb;
+    CHECK(refused(ctx, wl_bench_rays(s, &po.s, 1000, &rb.s), "", "size"));
+    pst.s.size = sizeof pst.s;
+    CHECK_OK(ctx, wl_precompute(s, wlt, &po.s, &pst.s));
+    CHECK(pst.s.rows == 64);
+
+    /* wl_transport_get_info: the first version ended at job_hash. */
+    wl_transport t = NULL;
+    CHECK_OK(ctx, wl_transport_load(ctx, wlt, &t));
+    if (!t) {
+        free(rgb);
+        wl_scene_release(s);
+        wl_context_release(ctx);
+        return;
+    }
+    const size_t info_v1 = offsetof(wl_transport_info, film_width);
+    WL_BIGGER(wl_transport_info) ti;
+    memset(&ti, 0xab, sizeof ti);
+    ti.s.size = info_v1;
+    CHECK_OK(ctx, wl_transport_get_info(t, &ti.s));
+    CHECK(ti.s.size == info_v1 && ti.s.n == 4 && ti.s.width == 8 && ti.s.rows == 64);
+    CHECK(ti.s.camera_to_world[15] == 1.0 && ti.s.near_clip > 0.0);
+    CHECK(untouched(&ti, info_v1, sizeof ti, 0xab));
+    ti.s.size = info_v1 - 1;
+    CHECK(refused(ctx, wl_transport_get_info(t, &ti.s), "wl_transport_info", "first"));
+    ti.s.size = sizeof ti;
+    CHECK(refused(ctx, wl_transport_get_info(t, &ti.s), "wl_transport_info", "newer"));
+    ti.s.size = sizeof ti.s;
+    CHECK_OK(ctx, wl_transport_get_info(t, &ti.s));
+    CHECK(ti.s.film_width == 0 && ti.s.has_constant == 1 && ti.s.constant_radiance[0] == 1.0);
+    CHECK(ti.s.camera_to_world[15] == 1.0 && ti.s.envmap_to_world[0] == 1.0);
+
+    /* wl_relight and wl_relight_buffer: the first stats had no bytes_streamed. */
+    wl_cubemap env = NULL;
+    wl_lighting l = NULL;
+    CHECK_OK(ctx, wl_cubemap_create(ctx, 4, &env));
+    CHECK_OK(ctx, wl_lighting_create(ctx, 4, &l));
+    if (env && l) {
+        float *texels = wl_cubemap_data(env);
+        for (size_t i = 0; i < 6 * 4 * 4 * 3; i++) texels[i] = 1.0f;
+        CHECK_OK(ctx, wl_lighting_set_env(l, env));
+        CHECK_OK(ctx, wl_lighting_select(l, 96, WL_SELECT_MAGNITUDE, NULL));
+        const size_t stats_v1 = offsetof(wl_relight_stats, bytes_streamed);
+        WL_BIGGER(wl_relight_stats) st;
+        memset(&st, 0xab, sizeof st);
+        st.s.size = stats_v1;
+        CHECK_OK(ctx, wl_relight(t, l, NULL, rgb, &st.s));
+        CHECK(st.s.size == stats_v1 && st.s.terms == 96 && untouched(&st, stats_v1, sizeof st, 0xab));
+        st.s.size = sizeof(size_t);
+        CHECK(refused(ctx, wl_relight(t, l, NULL, rgb, &st.s), "wl_relight_stats", "first"));
+        st.s.size = sizeof st;
+        CHECK(refused(ctx, wl_relight(t, l, NULL, rgb, &st.s), "wl_relight_stats", "newer"));
+        st.s.size = sizeof st.s;
+        CHECK_OK(ctx, wl_relight(t, l, NULL, rgb, &st.s));
+        CHECK(st.s.bytes_streamed > 0);
+
+        wl_buffer out = NULL;
+        CHECK_OK(ctx, wl_buffer_create(ctx, 8 * 8 * 3 * sizeof(float), &out));
+        memset(&st, 0xab, sizeof st);
+        st.s.size = stats_v1;
+        CHECK_OK(ctx, wl_relight_buffer(t, l, NULL, out, &st.s));
+        CHECK(st.s.terms == 96 && untouched(&st, stats_v1, sizeof st, 0xab));
+        st.s.size = stats_v1 - 1;
+        CHECK(refused(ctx, wl_relight_buffer(t, l, NULL, out, &st.s), "wl_relight_stats", "first"));
+        st.s.size = sizeof st;
+        CHECK(refused(ctx, wl_relight_buffer(t, l, NULL, out, &st.s), "wl_relight_stats", "newer"));
+        wl_buffer_release(out);
+    }
+    wl_lighting_release(l);
+    wl_cubemap_release(env);
+    wl_transport_release(t);
+    free(rgb);
+    wl_scene_release(s);
+    wl_context_release(ctx);
+}
+
 int main(void)
 {
     test_version();
@@ -110,5 +312,7 @@ int main(void)
     test_buffers();
     test_huge_buffer_fails_cleanly();
     test_bandwidth();
+    test_struct_sizes_context();
+    test_struct_sizes();
     return wl_test_finish("test_api");
 }

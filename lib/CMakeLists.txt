@@ -21,6 +21,7 @@ add_library(wavelight SHARED
   sphere/sky.c
   scene/camera.c
   double_product/transport.c
+  double_product/product.c
   double_product/sh_transport.c
   double_product/importance.c
   ${WL_KERNELS_EMBEDDED}

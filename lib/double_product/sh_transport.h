@@ -1,6 +1,6 @@
 /* Private to the library: the SH companion file of a transport (out_path + ".sh",
  * docs/TRANSPORT.md "SH companion file"): its layout, the journal writer the precompute feeds
- * chunk by chunk next to the .wlt's, and what lib/double_product/transport.c lends the SH product. */
+ * chunk by chunk next to the .wlt's, and what lib/double_product/product.c lends the SH product. */
 #ifndef WL_SH_TRANSPORT_H
 #define WL_SH_TRANSPORT_H
 
@@ -63,7 +63,7 @@ wl_result wl_sht_writer_add(wl_sht_writer w, uint64_t first_row, size_t rows, co
 wl_result wl_sht_writer_finish(wl_sht_writer w);
 void wl_sht_writer_abort(wl_sht_writer w); /* keeps the journal, frees w; NULL ok */
 
-/* ---- Lent by lib/double_product/transport.c (its last block; wl_transport_context is in lib/formats/wlt.h) ---- */
+/* ---- Lent by lib/double_product/product.c (its last block; wl_transport_context is in lib/formats/wlt.h) ---- */
 /* Rows to pixels as wl_relight does, from per-row RGB already times the albedo (row_values:
  * rows float4), with t's coverage and the background (NULL: black), into out_rgb (host,
  * width x height x 3). resolve_ms, if not NULL, receives the resolve kernel's time (waited for). */

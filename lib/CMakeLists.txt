@@ -1,11 +1,13 @@
 # libwavelight: the C library. Host code is C11; image I/O is one C++ file because OpenImageIO
 # is a C++ API. Kernels from kernels/ are compiled in as byte arrays.
-# Folders are subsystems (docs/ARCHITECTURE.md); includes are relative to lib/ ("io/io.h").
+# Folders are subsystems (docs/ARCHITECTURE.md); includes are relative to lib/ ("io/io.h"), and
+# kernels/ is on the path for the one header the host shares with the kernels (wl_contract.h).
 add_library(wavelight SHARED
   core/context.c
   core/buffer.c
   core/diag.c
   core/parallel.c
+  core/options.c
   io/mapped_file.c
   formats/image_io.cpp
   formats/miss_info.c
@@ -21,6 +23,7 @@ add_library(wavelight SHARED
   scene/xform.c
   trace/sampling.c
   double_product/transport.c
+  double_product/product.c
   double_product/sh_transport.c
   double_product/importance.c
   ${WL_KERNELS_EMBEDDED}
@@ -29,7 +32,7 @@ add_dependencies(wavelight wl_kernels_embedded)
 add_library(wavelight::wavelight ALIAS wavelight)
 target_include_directories(wavelight
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/kernels)
 target_link_libraries(wavelight PRIVATE OpenCL::OpenCL PkgConfig::OIIO Threads::Threads m)
 target_compile_definitions(wavelight PRIVATE CL_TARGET_OPENCL_VERSION=120)
 set_target_properties(wavelight PROPERTIES
@@ -44,7 +47,7 @@ wl_target_warnings(wavelight)
 add_library(wavelight_formats OBJECT io/codec.c io/atomic_file.c io/journal.c io/container.c
   formats/wlt.c formats/sht.c formats/miss.c scene/camera.c)
 target_include_directories(wavelight_formats PRIVATE ${PROJECT_SOURCE_DIR}/include
-  ${CMAKE_CURRENT_SOURCE_DIR})
+  ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/kernels)
 target_compile_definitions(wavelight_formats PRIVATE CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(wavelight_formats PRIVATE OpenCL::OpenCL) # headers only: nothing is called
 set_target_properties(wavelight_formats PROPERTIES C_VISIBILITY_PRESET hidden)
@@ -57,7 +60,7 @@ target_link_libraries(wavelight PRIVATE wavelight_formats)
 add_library(wavelight_scene OBJECT scene/scene.c scene/xml.c scene/properties.c scene/plugins.c
   scene/mesh.c scene/bsdf.c)
 target_include_directories(wavelight_scene PRIVATE ${PROJECT_SOURCE_DIR}/include
-  ${CMAKE_CURRENT_SOURCE_DIR})
+  ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/kernels)
 target_compile_definitions(wavelight_scene PRIVATE CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(wavelight_scene PRIVATE OpenCL::OpenCL PkgConfig::EXPAT PkgConfig::ASSIMP)
 set_target_properties(wavelight_scene PROPERTIES C_VISIBILITY_PRESET hidden)
@@ -72,7 +75,7 @@ find_package(embree 3 CONFIG REQUIRED)
 add_library(wavelight_precompute OBJECT trace/rays.c trace/reference.c
   precompute/precompute.c precompute/outputs.c formats/ply_write.c double_product/vertex_view.c)
 target_include_directories(wavelight_precompute PRIVATE ${PROJECT_SOURCE_DIR}/include
-  ${CMAKE_CURRENT_SOURCE_DIR})
+  ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/kernels)
 target_compile_definitions(wavelight_precompute PRIVATE CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(wavelight_precompute PRIVATE OpenCL::OpenCL embree)
 set_target_properties(wavelight_precompute PROPERTIES C_VISIBILITY_PRESET hidden)

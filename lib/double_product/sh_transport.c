@@ -351,10 +351,9 @@ wl_result wl_relight_sh(wl_transport t, wl_sh_transport s, const float *coeffs_r
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
                        "%s: K = %zu terms, but %s holds %u (use 1 to %u)", fn, K, s->path, s->meta.K,
                        s->meta.K);
-    if (stats && stats->size != sizeof *stats)
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
-                       "%s: stats.size is %zu, expected sizeof(wl_relight_stats) = %zu", fn,
-                       stats->size, sizeof *stats);
+    if (stats && wl_options_check(ctx, "wl_relight_sh: stats", "wl_relight_stats", stats, sizeof *stats,
+                                  offsetof(wl_relight_stats, bytes_streamed)) != WL_OK)
+        return WL_ERROR_INVALID_ARGUMENT;
     wl_transport_info info;
     memset(&info, 0, sizeof info);
     info.size = sizeof info;
@@ -401,13 +400,17 @@ wl_result wl_relight_sh(wl_transport t, wl_sh_transport s, const float *coeffs_r
     WL_CHECK(wl_transport_resolve_rows(t, s->row_out, background_rgb, out_rgb,
                                        stats ? &resolve_ms : NULL));
     if (stats) {
-        stats->terms = K;
-        stats->nnz_touched = (uint64_t)rows * K;
-        stats->product_ms = 1e3 * (tp1 - tp0);
-        stats->resolve_ms = resolve_ms;
-        stats->total_ms = 1e3 * (wl_now() - t0);
+        wl_relight_stats full; /* what the caller's struct holds, then this frame's fields */
+        memset(&full, 0, sizeof full);
+        memcpy(&full, stats, stats->size);
+        full.terms = K;
+        full.nnz_touched = (uint64_t)rows * K;
+        full.product_ms = 1e3 * (tp1 - tp0);
+        full.resolve_ms = resolve_ms;
+        full.total_ms = 1e3 * (wl_now() - t0);
         /* coefficients and the row's albedo read, its RGB sum written */
-        stats->bytes_streamed = (uint64_t)rows * (4 * (uint64_t)K + 32);
+        full.bytes_streamed = (uint64_t)rows * (4 * (uint64_t)K + 32);
+        wl_options_store(stats, &full);
     }
     return WL_OK;
 }

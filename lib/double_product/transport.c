@@ -1,10 +1,11 @@
 /* The transport object: maps and validates a .wlt file (lib/formats/wlt.c), uploads its tiles to the
- * device once, and per frame launches kernels/double_product/sparse_product.cl on a wl_lighting selection: the tiled
- * sparse product, then the row-to-pixel resolve with the background. */
+ * device once with the per-tile rank tables and the rows' finish marks, and answers what it holds.
+ * The per-frame product on it is lib/double_product/product.c. */
 #define _POSIX_C_SOURCE 200809L
 #define _DEFAULT_SOURCE /* MADV_HUGEPAGE */
 #include <errno.h>
 #include <fcntl.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
@@ -15,30 +16,8 @@
 
 #include "io/bytes.h"
 #include "core/wl_internal.h"
+#include "double_product/transport_internal.h"
 #include "formats/wlt.h"
-
-struct wl_transport_t {
-    wl_context ctx; /* retained */
-    wl_wlt_meta meta;
-    size_t pixels, rows, tiles, pixels_with_rows;
-    uint64_t nnz, bytes, sec_bytes[WL_WLT_SECTIONS];
-    uint32_t index_bytes, quantization;
-    float *importance;
-    uint32_t *touched_host;    /* tiles x {entries, payload bytes} of the last timed frame */
-    uint64_t list_bytes;       /* the tiles' column lists and descriptors (an upper bound per
-                                  frame: the merge reads only parts of them) */
-    uint64_t last_payload, last_rows_bytes;
-    cl_mem tiles_dir, blocks, row_factor, pixel_rows, row_out, touched, background, out;
-    cl_mem rank;               /* tiles x rank_words {bits, count below}, or a dummy */
-    cl_mem row_end, leftover;  /* per row: its pixel if it ends a pixel that lies in its tile (the
-                                  product kernel writes that pixel), else a WL_ROW_* mark; the
-                                  pixels left to the resolve (no rows, or rows in two tiles) */
-    size_t leftover_count;
-    size_t fused_pixels, straddle_rows; /* pixels the product kernels write; rows through row_out */
-    cl_uint rank_words;        /* 0: no rank table (the kernel searches the column lists) */
-    void *blocks_host;         /* CPU devices: the host memory behind `blocks` (see upload) */
-    size_t blocks_host_bytes;
-};
 
 static const char *const section_names[WL_WLT_SECTIONS] = {"rows", "pixels", "importance",
                                                            "tiles", "blocks"};
@@ -140,8 +119,7 @@ static wl_result build_rank(wl_transport t, const wl_wlt_view *v, const char *pa
  * without rows, showing the background, and the few whose rows straddle two tiles) are left to
  * wl_relight_resolve_list. The bits are the same either way; WAVELIGHT_RELIGHT_FUSE=0 leaves every
  * pixel to the resolve (test_relight compares). */
-#define WL_ROW_STRADDLES 0xffffffffu
-#define WL_ROW_INNER 0xfffffffeu
+/* WL_ROW_STRADDLES and WL_ROW_INNER: kernels/wl_contract.h. */
 
 static wl_result build_finish(wl_transport t, const wl_wlt_view *v, const char *path)
 {
@@ -282,41 +260,42 @@ wl_result wl_transport_get_info(wl_transport t, wl_transport_info *out)
     if (!t || !out)
         return wl_fail(t ? t->ctx : NULL, WL_ERROR_INVALID_ARGUMENT,
                        "wl_transport_get_info: NULL argument");
-    if (out->size != sizeof *out)
-        return wl_fail(t->ctx, WL_ERROR_INVALID_ARGUMENT,
-                       "wl_transport_get_info: info.size is %zu, expected sizeof(wl_transport_info) "
-                       "= %zu", out->size, sizeof *out);
-    memset(out, 0, sizeof *out);
-    out->size = sizeof *out;
+    /* The first version ended at job_hash. */
+    WL_CHECK(wl_options_check(t->ctx, "wl_transport_get_info: info", "wl_transport_info", out,
+                              sizeof *out, offsetof(wl_transport_info, film_width)));
+    wl_transport_info full, *info = &full;
+    memset(info, 0, sizeof *info);
+    info->size = sizeof *info;
     const wl_wlt_meta *m = &t->meta;
-    out->mode = (int32_t)m->mode;
-    out->n = m->n;
-    out->width = m->width;
-    out->height = m->height;
-    out->rows = t->rows;
-    out->pixels = t->pixels;
-    out->pixels_with_rows = t->pixels_with_rows;
-    out->tiles = t->tiles;
-    out->tile_rows = m->tile_rows;
-    out->nnz = t->nnz;
-    out->bytes = t->bytes;
-    out->threshold = m->threshold;
-    out->quantization = (int32_t)t->quantization;
-    out->index_bytes = t->index_bytes;
-    memcpy(out->camera_to_world, m->camera_to_world, sizeof out->camera_to_world);
-    out->fov_x_degrees = m->fov_x * 180.0 / WL_PI; /* the file holds radians */
-    out->near_clip = m->near_clip;
-    out->far_clip = m->far_clip;
-    out->envmap = t->meta.envmap;
-    out->envmap_scale = m->envmap_scale;
-    memcpy(out->envmap_to_world, m->envmap_to_world, sizeof out->envmap_to_world);
-    out->job_hash = m->job_hash;
-    out->film_width = m->film_width;
-    out->film_height = m->film_height;
-    out->has_constant = (int32_t)m->constant;
-    for (int c = 0; c < 3; c++) out->constant_radiance[c] = m->constant_rgb[c];
-    out->principal_offset[0] = m->principal_offset[0];
-    out->principal_offset[1] = m->principal_offset[1];
+    info->mode = (int32_t)m->mode;
+    info->n = m->n;
+    info->width = m->width;
+    info->height = m->height;
+    info->rows = t->rows;
+    info->pixels = t->pixels;
+    info->pixels_with_rows = t->pixels_with_rows;
+    info->tiles = t->tiles;
+    info->tile_rows = m->tile_rows;
+    info->nnz = t->nnz;
+    info->bytes = t->bytes;
+    info->threshold = m->threshold;
+    info->quantization = (int32_t)t->quantization;
+    info->index_bytes = t->index_bytes;
+    memcpy(info->camera_to_world, m->camera_to_world, sizeof info->camera_to_world);
+    info->fov_x_degrees = m->fov_x * 180.0 / WL_PI; /* the file holds radians */
+    info->near_clip = m->near_clip;
+    info->far_clip = m->far_clip;
+    info->envmap = t->meta.envmap;
+    info->envmap_scale = m->envmap_scale;
+    memcpy(info->envmap_to_world, m->envmap_to_world, sizeof info->envmap_to_world);
+    info->job_hash = m->job_hash;
+    info->film_width = m->film_width;
+    info->film_height = m->film_height;
+    info->has_constant = (int32_t)m->constant;
+    for (int c = 0; c < 3; c++) info->constant_radiance[c] = m->constant_rgb[c];
+    info->principal_offset[0] = m->principal_offset[0];
+    info->principal_offset[1] = m->principal_offset[1];
+    wl_options_store(out, info);
     return WL_OK;
 }
 
@@ -330,178 +309,4 @@ const char *wl_transport_section(wl_transport t, unsigned i, uint64_t *bytes)
     if (!t || i >= WL_WLT_SECTIONS) return NULL;
     if (bytes) *bytes = t->sec_bytes[i];
     return section_names[i];
-}
-
-/* The product kernel and its group size. A CPU runs a group in one thread, so there one
- * work-item per tile walks float16 chunks of rows (more work-items only split the chunks); a GPU
- * spreads a tile's rows over the group. Both give the same bits for any group size (tests force
- * sizes through WAVELIGHT_LOCAL_SIZE and the kernel through WAVELIGHT_RELIGHT_KERNEL = chunks or
- * rows). */
-static wl_result tile_kernel(wl_context ctx, cl_kernel *k, size_t *local)
-{
-    const char *force = getenv("WAVELIGHT_RELIGHT_KERNEL");
-    int chunks = force ? strcmp(force, "rows") != 0 : ctx->desc.is_cpu;
-    WL_CHECK(wl_get_kernel(ctx, "sparse_product", chunks ? "wl_relight_tiles_chunks" : "wl_relight_tiles_rows",
-                           k));
-    *local = chunks && !getenv("WAVELIGHT_LOCAL_SIZE") ? 1 : wl_kernel_group_size(ctx, *k);
-    return WL_OK;
-}
-
-static wl_result relight_run(wl_transport t, wl_lighting l, cl_mem bg, cl_mem out,
-                             wl_relight_stats *stats, const char *fn)
-{
-    wl_context ctx = t->ctx;
-    if (!l) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: lighting is NULL", fn);
-    if (wl_lighting_context(l) != ctx)
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
-                       "%s: the lighting belongs to another context than the transport", fn);
-    if (wl_lighting_cube_size(l) != t->meta.n)
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
-                       "%s: the lighting is for cube size %u but the transport for %u", fn,
-                       wl_lighting_cube_size(l), t->meta.n);
-    if (stats && stats->size != sizeof *stats)
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
-                       "%s: stats.size is %zu, expected sizeof(wl_relight_stats) = %zu", fn,
-                       stats->size, sizeof *stats);
-    cl_mem sel_index, sel_rgb;
-    size_t count;
-    WL_CHECK(wl_lighting_device_selection(l, &sel_index, &sel_rgb, &count));
-    cl_kernel kt, kr;
-    size_t local;
-    WL_CHECK(tile_kernel(ctx, &kt, &local));
-    WL_CHECK(wl_get_kernel(ctx, "sparse_product", "wl_relight_resolve_list", &kr));
-    double t0 = 0, t1 = 0, t2 = 0;
-    if (stats) {
-        WL_CHECK(wl_finish(ctx));
-        t0 = wl_now();
-    }
-    cl_uint has_bg = bg != NULL;
-    cl_mem bgm = bg ? bg : t->row_out; /* unread without a background */
-    if (t->tiles) {
-        cl_uint wide = t->index_bytes == 4, tr = t->meta.tile_rows, rows = (cl_uint)t->rows,
-                sc = (cl_uint)count;
-        cl_uint padded = (tr + WL_WLT_SLAB_ROWS - 1) / WL_WLT_SLAB_ROWS * WL_WLT_SLAB_ROWS;
-        WL_CHECK(wl_set_args(ctx, kt, "wl_relight_tiles", 19, sizeof(cl_mem), &t->tiles_dir,
-                             sizeof(cl_mem), &t->blocks, sizeof wide, &wide, sizeof tr, &tr,
-                             sizeof rows, &rows, sizeof(cl_mem), &sel_index, sizeof(cl_mem),
-                             &sel_rgb, sizeof sc, &sc, sizeof(cl_mem), &t->row_factor,
-                             sizeof(cl_mem), &t->row_out, sizeof(cl_mem), &t->touched,
-                             sizeof(cl_mem), &t->rank, sizeof t->rank_words, &t->rank_words,
-                             sizeof(cl_mem), &t->row_end, sizeof(cl_mem), &t->pixel_rows,
-                             sizeof(cl_mem), &bgm, sizeof has_bg, &has_bg, sizeof(cl_mem), &out,
-                             3 * (size_t)padded * sizeof(float), (const void *)NULL));
-        WL_CHECK(wl_launch_1d(ctx, kt, t->tiles * local, local));
-    }
-    if (stats) {
-        WL_CHECK(wl_finish(ctx));
-        t1 = wl_now();
-    }
-    if (t->leftover_count) {
-        cl_uint n = (cl_uint)t->leftover_count;
-        WL_CHECK(wl_set_args(ctx, kr, "wl_relight_resolve_list", 8, sizeof(cl_mem), &t->leftover,
-                             sizeof n, &n, sizeof(cl_mem), &t->pixel_rows, sizeof(cl_mem),
-                             &t->row_out, sizeof(cl_mem), &t->row_factor, sizeof(cl_mem), &bgm,
-                             sizeof has_bg, &has_bg, sizeof(cl_mem), &out));
-        WL_CHECK(wl_launch_1d(ctx, kr, t->leftover_count, 0));
-    }
-    if (stats) {
-        WL_CHECK(wl_finish(ctx));
-        t2 = wl_now();
-        uint64_t touched = 0, payload = 0;
-        if (t->tiles) {
-            WL_CHECK(wl_mem_read(ctx, t->touched, 0, t->tiles * 2 * sizeof(cl_uint),
-                                 t->touched_host));
-            for (size_t i = 0; i < t->tiles; i++) {
-                touched += t->touched_host[2 * i];
-                payload += t->touched_host[2 * i + 1];
-            }
-        }
-        t->last_payload = payload;
-        /* The product kernels' row traffic: per row its factor (16 bytes) and mark (4); per pixel
-         * they finish its row range (8), background (12) and value (12); per row of a pixel
-         * across two tiles its sum (16). */
-        t->last_rows_bytes = (uint64_t)t->rows * 20 + (uint64_t)t->fused_pixels * (bg ? 32 : 20) +
-                             (uint64_t)t->straddle_rows * 16;
-        stats->terms = count;
-        stats->nnz_touched = touched;
-        stats->product_ms = 1e3 * (t1 - t0);
-        stats->resolve_ms = 1e3 * (t2 - t1);
-        stats->total_ms = 1e3 * (t2 - t0);
-        /* Fields added after the first release are filled only when the caller's struct has them. */
-        if (stats->size >= offsetof(wl_relight_stats, bytes_streamed) + sizeof stats->bytes_streamed)
-            stats->bytes_streamed = payload + t->last_rows_bytes;
-    }
-    return WL_OK;
-}
-
-wl_result wl_relight(wl_transport t, wl_lighting l, const float *background_rgb, float *out_rgb,
-                     wl_relight_stats *stats)
-{
-    static const char fn[] = "wl_relight";
-    if (!t) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "%s: transport is NULL", fn);
-    wl_context ctx = t->ctx;
-    if (!out_rgb) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: out_rgb is NULL", fn);
-    double t0 = wl_now();
-    size_t bytes = t->pixels * 3 * sizeof(float);
-    if (background_rgb) WL_CHECK(wl_mem_write(ctx, t->background, 0, bytes, background_rgb));
-    WL_CHECK(relight_run(t, l, background_rgb ? t->background : NULL, t->out, stats, fn));
-    WL_CHECK(wl_mem_read(ctx, t->out, 0, bytes, out_rgb));
-    if (stats) stats->total_ms = 1e3 * (wl_now() - t0);
-    return WL_OK;
-}
-
-wl_result wl_relight_buffer(wl_transport t, wl_lighting l, wl_buffer background, wl_buffer out,
-                            wl_relight_stats *stats)
-{
-    static const char fn[] = "wl_relight_buffer";
-    if (!t) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "%s: transport is NULL", fn);
-    wl_context ctx = t->ctx;
-    size_t bytes = t->pixels * 3 * sizeof(float);
-    if (!out) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: out is NULL", fn);
-    if (out->ctx != ctx || (background && background->ctx != ctx))
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: buffer belongs to another context", fn);
-    if (out->size < bytes || (background && background->size < bytes))
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
-                       "%s: buffers must hold %zu bytes (width x height x 3 floats)", fn, bytes);
-    return relight_run(t, l, background ? background->mem : NULL, out->mem, stats, fn);
-}
-
-void wl_transport_streamed(wl_transport t, uint64_t *payload, uint64_t *lists, uint64_t *rows)
-{
-    *payload = t ? t->last_payload : 0;
-    *lists = t ? t->list_bytes : 0;
-    *rows = t ? t->last_rows_bytes : 0;
-}
-
-/* ---- Lent to the SH baseline (lib/double_product/sh_transport.c, declared in lib/double_product/sh_transport.h) ---------- */
-/* Kept apart from the wavelet path above: the SH product computes its own per-row RGB (albedo
- * applied) and reuses the resolve kernel, the rows' coverage and the pixel ranges from here. */
-
-#include "double_product/sh_transport.h"
-
-wl_result wl_transport_resolve_rows(wl_transport t, cl_mem row_values, const float *background_rgb,
-                                    float *out_rgb, double *resolve_ms)
-{
-    wl_context ctx = t->ctx;
-    size_t bytes = t->pixels * 3 * sizeof(float);
-    if (background_rgb) WL_CHECK(wl_mem_write(ctx, t->background, 0, bytes, background_rgb));
-    cl_kernel kr;
-    WL_CHECK(wl_get_kernel(ctx, "sparse_product", "wl_relight_resolve", &kr));
-    double t0 = 0;
-    if (resolve_ms) {
-        WL_CHECK(wl_finish(ctx));
-        t0 = wl_now();
-    }
-    cl_uint has_bg = background_rgb != NULL, pixels = (cl_uint)t->pixels;
-    cl_mem bgm = background_rgb ? t->background : row_values;
-    WL_CHECK(wl_set_args(ctx, kr, "wl_relight_resolve", 7, sizeof(cl_mem), &t->pixel_rows,
-                         sizeof(cl_mem), &row_values, sizeof(cl_mem), &t->row_factor,
-                         sizeof(cl_mem), &bgm, sizeof has_bg, &has_bg, sizeof pixels, &pixels,
-                         sizeof(cl_mem), &t->out));
-    WL_CHECK(wl_launch_1d(ctx, kr, t->pixels, 0));
-    if (resolve_ms) {
-        WL_CHECK(wl_finish(ctx));
-        *resolve_ms = 1e3 * (wl_now() - t0);
-    }
-    return bytes ? wl_mem_read(ctx, t->out, 0, bytes, out_rgb) : WL_OK;
 }

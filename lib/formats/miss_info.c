@@ -8,11 +8,9 @@
 wl_result wl_miss_info_read(wl_context ctx, const char *path, wl_miss_info *out)
 {
     static const char fn[] = "wl_miss_info_read";
-    if (!path || !out) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: NULL argument", fn);
-    if (out->size != sizeof *out)
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
-                       "%s: info.size is %zu, expected sizeof(wl_miss_info) = %zu", fn, out->size,
-                       sizeof *out);
+    if (!path) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: path is NULL", fn);
+    WL_CHECK(wl_options_check(ctx, "wl_miss_info_read: info", "wl_miss_info", out, sizeof *out,
+                              sizeof *out));
     const uint8_t *d;
     size_t size;
     WL_CHECK(wl_file_map(ctx, path, &d, &size));
@@ -20,12 +18,8 @@ wl_result wl_miss_info_read(wl_context ctx, const char *path, wl_miss_info *out)
     wl_io_error e;
     wl_result r = wl_miss_parse(d, size, &v, &e);
     if (r == WL_OK) {
-        memset(out, 0, sizeof *out);
-        out->size = sizeof *out;
-        out->width = v.width;
-        out->height = v.height;
-        out->samples = v.S;
-        out->job_hash = v.job_hash;
+        wl_miss_info full = {sizeof full, v.width, v.height, v.S, v.job_hash};
+        wl_options_store(out, &full);
     }
     wl_file_unmap(d, size);
     if (r != WL_OK) return wl_fail(ctx, r, "%s: %s", path, e.message);

@@ -3,6 +3,7 @@
  * deterministic chunks to the .wlt writer; resume, the ".miss" side file and the ray benchmark. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
+#include <stddef.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -449,12 +450,8 @@ static wl_result parse_options(wl_context ctx, const wl_precompute_options *in,
 {
     wl_precompute_options def = WL_PRECOMPUTE_OPTIONS_DEFAULT;
     *o = def;
-    if (in) {
-        if (in->size < sizeof(size_t) || in->size > sizeof *o)
-            return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "precompute options: bad size %zu",
-                           in->size);
-        memcpy(o, in, in->size);
-    }
+    WL_CHECK(wl_options_copy(ctx, "wl_precompute: options", "wl_precompute_options", o, sizeof *o,
+                             offsetof(wl_precompute_options, sh_terms), in));
     if (o->mode != WL_TRANSPORT_IMAGE && o->mode != WL_TRANSPORT_VERTEX)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "precompute: unknown mode %d", (int)o->mode);
     if (o->cube == 0) o->cube = DEFAULT_CUBE;
@@ -630,8 +627,9 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
         return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "wl_precompute: scene is NULL");
     const struct wl_scene_t *s = scene;
     wl_context ctx = s->ctx;
-    if (stats && (stats->size < sizeof(size_t) || stats->size > sizeof *stats))
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_precompute: stats->size is not set");
+    if (stats)
+        WL_CHECK(wl_options_check(ctx, "wl_precompute: stats", "wl_precompute_stats", stats,
+                                  sizeof *stats, sizeof *stats));
     wl_precompute_options o;
     WL_CHECK(parse_options(ctx, opts, &o));
     wl_precompute_stats st;
@@ -751,8 +749,7 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
     st.total_s = wl_now() - t_start;
     job_free(&jb);
     if (stats) {
-        st.size = stats->size;
-        memcpy(stats, &st, stats->size);
+        wl_options_store(stats, &st);
     }
     return r;
 }
@@ -792,8 +789,7 @@ wl_result wl_bench_rays(wl_scene scene, const wl_precompute_options *opts, uint6
     if (!scene) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "wl_bench_rays: scene is NULL");
     const struct wl_scene_t *s = scene;
     wl_context ctx = s->ctx;
-    if (!out || out->size < sizeof(size_t) || out->size > sizeof *out)
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_bench_rays: out or out->size not set");
+    WL_CHECK(wl_options_check(ctx, "wl_bench_rays: out", "wl_ray_bench", out, sizeof *out, sizeof *out));
     if (max_rays == 0) max_rays = 4u << 20;
     wl_precompute_options o;
     WL_CHECK(parse_options(ctx, opts, &o));
@@ -866,8 +862,7 @@ wl_result wl_bench_rays(wl_scene scene, const wl_precompute_options *opts, uint6
     }
     job_free(&jb);
     if (r == WL_OK) {
-        b.size = out->size;
-        memcpy(out, &b, out->size);
+        wl_options_store(out, &b);
     }
     return r;
 }

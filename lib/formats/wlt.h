@@ -159,7 +159,7 @@ size_t wl_wlt_writer_rows(wl_wlt_writer w);
 size_t wl_wlt_encode_row(const float *coef, size_t N, float threshold, uint32_t *index,
                          uint16_t *value, float *scale, uint64_t *scratch);
 
-/* Bytes the last frame with stats streamed (lib/double_product/transport.c): slab and entry payload plus the
+/* Bytes the last frame with stats streamed (lib/double_product/product.c): slab and entry payload plus the
  * matched columns' descriptors; the tiles' column lists (an upper bound: the merge reads parts);
  * row factors read and row sums written by the product. */
 void wl_transport_streamed(wl_transport t, uint64_t *payload, uint64_t *lists, uint64_t *rows);

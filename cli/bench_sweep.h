@@ -12,40 +12,68 @@
 #define SWEEP_MAX_METHODS 8
 #define SWEEP_MAX_TERMS 64
 
-/* One method of the sweep: its CSV name ("magnitude", "transport", "area", "linear", "sh"). */
+/* The term lists a method runs over: --terms (counts of the 6 n^2 wavelet terms, resolved against
+ * the cube) and --sh-terms (SH squares K = L^2, bounded by what T.wlt.sh stores). */
+typedef enum { SWEEP_TERMS_WAVELET, SWEEP_TERMS_SH, SWEEP_TERM_LISTS } sweep_term_list;
+
+/* The files beside T.wlt that a method needs: none, or the SH transport T.wlt.sh. */
+typedef enum { SWEEP_FILE_NONE, SWEEP_FILE_SH, SWEEP_FILES } sweep_file;
+
+/* A row of the method table (bench_sweep.c): its name, term list, file and how a frame of it is
+ * prepared and run. A new method is one more row there. */
+typedef struct sweep_method_row sweep_method_row;
+
+/* One method of a plan: its CSV name as --select gave it ("magnitude", "transport", "area",
+ * "linear", "sh") and its row. */
 typedef struct sweep_method {
     char name[16];
-    int sh;                  /* 1: the SH transport (T.wlt.sh), dense K-term product */
-    wl_select_scheme scheme; /* the wavelet selection otherwise (WL_SELECT_LINEAR: linear) */
+    const sweep_method_row *row;
 } sweep_method;
 
-/* What to sweep. The term lists are counts already resolved against the cube size. */
+/* What to sweep. The term lists are counts already resolved (against the cube size, or checked
+ * against the file that the list's methods read). */
 typedef struct sweep_plan {
     sweep_method methods[SWEEP_MAX_METHODS];
     size_t method_count;
-    size_t terms[SWEEP_MAX_TERMS];    /* wavelet and linear terms */
-    size_t term_count;
-    size_t sh_terms[SWEEP_MAX_TERMS]; /* SH K = L^2 */
-    size_t sh_term_count;
+    size_t terms[SWEEP_TERM_LISTS][SWEEP_MAX_TERMS];
+    size_t term_count[SWEEP_TERM_LISTS];
+    int uses[SWEEP_TERM_LISTS]; /* some method runs over the list */
     unsigned reps;
-    int has_sh; /* some method is sh */
 } sweep_plan;
 
+/* The files beside T.wlt that the plan's methods read, loaded by sweep_files_open. */
+typedef struct sweep_files {
+    char path[SWEEP_FILES][4200]; /* T.wlt + the file's suffix */
+    wl_sh_transport sh;           /* NULL without one */
+} sweep_files;
+
+/* Loads each file beside wlt_path that a method of select needs (select NULL: of the default
+ * methods) when it exists; the others stay unloaded. CLI_OK, or CLI_FAIL after printing why (a
+ * file that is there but does not load). Close it either way. */
+int sweep_files_open(wl_context ctx, const char *wlt_path, const char *select, sweep_files *f);
+void sweep_files_close(sweep_files *f);
+/* The terms the file stores (0: not loaded, or SWEEP_FILE_NONE: 0). */
+size_t sweep_file_terms(const sweep_files *f, sweep_file file);
+
 /* Parses the shared options into plan. select: a comma list or NULL (the default: magnitude,
- * transport, area, linear, and sh when sh_stored > 0); terms: "10,20,50%,all,..." (counts above
- * total become total; repeats are dropped); sh_terms: squares, NULL for the default
- * 9,25,49,100,225,400 (those above sh_stored are left out; given explicitly, one above it is an
- * error). total = 6 n^2; sh_stored: the terms of T.wlt.sh, 0 when there is none (then an explicit
- * sh is an error naming sh_path). Prints why and returns CLI_USAGE or CLI_FAIL on failure. */
+ * transport, area, linear, and sh when T.wlt.sh is loaded); terms: "10,20,50%,all,..." (counts
+ * above total become total; repeats are dropped), read even when no method runs over it;
+ * sh_terms: squares, NULL for the default 9,25,49,100,225,400 (those above what T.wlt.sh stores
+ * are left out; given explicitly, one above it is an error). total = 6 n^2; a method whose file
+ * is not loaded is an error naming the file. Prints why and returns CLI_USAGE or CLI_FAIL on
+ * failure. */
 int sweep_plan_parse(const char *cmd, const char *select, const char *terms, const char *sh_terms,
-                     size_t total, size_t sh_stored, const char *sh_path, unsigned reps,
-                     sweep_plan *plan);
+                     size_t total, const sweep_files *files, unsigned reps, sweep_plan *plan);
+
+/* The options of the term lists other than --terms that the plan uses, as a command line would
+ * give them (" --sh-terms 9,25"), into buf. */
+void sweep_plan_options(const sweep_plan *plan, char *buf, size_t cap);
 
 /* What the frames of one transport share across environments. */
 typedef struct sweep_state {
     wl_context ctx;
     cli_frame_inputs *fi;       /* the transport and the current environment */
-    wl_sh_transport sh;         /* NULL without one */
+    const sweep_files *files;   /* what the methods read beside the transport */
     wl_lighting light;
     float *all;                 /* the current environment with every term: image_rel_l2's target */
     float *img;                 /* scratch frame */
@@ -58,9 +86,9 @@ typedef struct sweep_state {
     size_t basis_count;
 } sweep_state;
 
-/* Sets up the lighting pipeline for fi's transport; sh: a loaded wl_sh_transport or NULL.
- * CLI_OK or CLI_FAIL after printing why; close it either way. */
-int sweep_open(wl_context ctx, cli_frame_inputs *fi, wl_sh_transport sh, unsigned reps, sweep_state *s);
+/* Sets up the lighting pipeline for fi's transport; files: what sweep_files_open loaded (kept,
+ * not copied). CLI_OK or CLI_FAIL after printing why; close it either way. */
+int sweep_open(wl_context ctx, cli_frame_inputs *fi, const sweep_files *files, unsigned reps, sweep_state *s);
 void sweep_close(sweep_state *s);
 
 /* Recomputes the target image of fi's current environment (call after changing it). */
@@ -82,12 +110,6 @@ extern const char *const SWEEP_CSV_HEADER;
 /* Writes the device, bandwidth and transport lines that benchmarks start with; *gbps gets the
  * measured triad bandwidth. */
 int sweep_print_setup(wl_context ctx, const cli_frame_inputs *fi, FILE *out, double *gbps);
-
-/* Loads path (T.wlt.sh) when it exists and select is NULL or names sh; *out stays NULL otherwise.
- * CLI_OK, or CLI_FAIL after printing why (a file that is there but does not load). */
-int sweep_sh_open(wl_context ctx, const char *cmd, const char *path, const char *select, wl_sh_transport *out);
-size_t sweep_sh_terms(wl_sh_transport sh); /* 0 for NULL */
-void sweep_sh_close(wl_sh_transport sh);   /* NULL ok */
 
 /* Reads a reference image (relight reference's EXR) that must be the transport's width x height;
  * *out: RGB floats, freed with wl_image_free. CLI_OK, or CLI_FAIL after printing why. */

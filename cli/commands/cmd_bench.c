@@ -77,33 +77,30 @@ int cmd_bench(int argc, char **argv)
     cli_frame_inputs fi;
     sweep_state sw;
     memset(&sw, 0, sizeof sw);
-    wl_sh_transport sh = NULL;
+    sweep_files files;
+    memset(&files, 0, sizeof files);
     float *ref = NULL;
     FILE *csv = NULL;
-    char tmp[4200] = "", sh_path[4200];
-    snprintf(sh_path, sizeof sh_path, "%s.sh", path);
+    char tmp[4200] = "";
     if (cli_frame_inputs_open(ctx, "bench", path, env_path, &fi) != CLI_OK) goto done;
     const wl_transport_info info = fi.info;
     size_t total = 6 * (size_t)info.n * info.n;
-    if ((rc = sweep_sh_open(ctx, "bench", sh_path, select, &sh)) != CLI_OK) goto done;
+    if ((rc = sweep_files_open(ctx, path, select, &files)) != CLI_OK) goto done;
     rc = CLI_FAIL;
     sweep_plan plan;
-    int prc = sweep_plan_parse("bench", select, terms, sh_terms, total, sweep_sh_terms(sh), sh_path,
-                               (unsigned)reps, &plan);
+    int prc = sweep_plan_parse("bench", select, terms, sh_terms, total, &files, (unsigned)reps, &plan);
     if (prc != CLI_OK) {
         rc = prc;
         goto done;
     }
     if (ref_path && sweep_read_reference(ctx, "bench", ref_path, &info, &ref) != CLI_OK) goto done;
-    if (sweep_open(ctx, &fi, sh, (unsigned)reps, &sw) != CLI_OK || sweep_set_env(&sw) != CLI_OK) goto done;
+    if (sweep_open(ctx, &fi, &files, (unsigned)reps, &sw) != CLI_OK || sweep_set_env(&sw) != CLI_OK) goto done;
 
     const char *envp = env_path ? env_path : info.envmap;
-    char sh_list[512] = "";
-    for (size_t i = 0, at = 0; i < plan.sh_term_count && at + 8 < sizeof sh_list; i++)
-        at += (size_t)snprintf(sh_list + at, sizeof sh_list - at, "%s%zu", i ? "," : "", plan.sh_terms[i]);
-    printf("relight bench\ncommand: relight bench %s --env %s --terms %s%s%s%s%s --reps %llu%s%s%s%s%s%s\n", path,
-           envp, terms, select ? " --select " : "", select ? select : "", plan.has_sh ? " --sh-terms " : "",
-           sh_list, reps, ref_path ? " --reference " : "",
+    char lists[512];
+    sweep_plan_options(&plan, lists, sizeof lists);
+    printf("relight bench\ncommand: relight bench %s --env %s --terms %s%s%s%s --reps %llu%s%s%s%s%s%s\n", path,
+           envp, terms, select ? " --select " : "", select ? select : "", lists, reps, ref_path ? " --reference " : "",
            ref_path ? ref_path : "", csv_path ? " --csv " : "", csv_path ? csv_path : "", device ? " --device " : "",
            device ? device : "");
     double gbps = 0;
@@ -151,7 +148,7 @@ done:
     }
     wl_image_free(ref);
     sweep_close(&sw);
-    sweep_sh_close(sh);
+    sweep_files_close(&files);
     cli_frame_inputs_close(&fi);
     wl_context_release(ctx);
     return rc;

@@ -549,9 +549,8 @@ int cmd_report(int argc, char **argv)
         return rc < 0 ? CLI_OK : rc;
     }
     rc = CLI_FAIL;
-    char partial[4200], sh_path[4200], miss_path[4200], path[4200], command[8192], script[4200];
+    char partial[4200], miss_path[4200], path[4200], command[8192], script[4200];
     snprintf(partial, sizeof partial, "%s.partial", a.out);
-    snprintf(sh_path, sizeof sh_path, "%s.sh", a.wlt);
     snprintf(miss_path, sizeof miss_path, "%s.miss", a.wlt);
     shell_words(argc, argv, command, sizeof command);
     const char *python = python_path();
@@ -565,7 +564,8 @@ int cmd_report(int argc, char **argv)
     memset(&fi, 0, sizeof fi);
     sweep_state sw;
     memset(&sw, 0, sizeof sw);
-    wl_sh_transport sh = NULL;
+    sweep_files files;
+    memset(&files, 0, sizeof files);
     wl_scene scene = NULL;
     float *ref = NULL, *img = NULL;
     FILE *csv = NULL;
@@ -586,10 +586,10 @@ int cmd_report(int argc, char **argv)
     if (cli_frame_inputs_open(ctx, "report", a.wlt, a.envs[0], &fi) != CLI_OK) goto done;
     const wl_transport_info *info = &fi.info;
     size_t pixels = (size_t)info->width * info->height, total = 6 * (size_t)info->n * info->n;
-    if (sweep_sh_open(ctx, "report", sh_path, a.select, &sh) != CLI_OK) goto done;
+    if (sweep_files_open(ctx, a.wlt, a.select, &files) != CLI_OK) goto done;
     sweep_plan plan;
-    if ((rc = sweep_plan_parse("report", a.select, a.terms, a.sh_terms, total, sweep_sh_terms(sh), sh_path,
-                               (unsigned)a.reps, &plan)) != CLI_OK)
+    if ((rc = sweep_plan_parse("report", a.select, a.terms, a.sh_terms, total, &files, (unsigned)a.reps,
+                               &plan)) != CLI_OK)
         goto done;
     rc = CLI_FAIL;
     for (size_t e = 0; e < env_count; e++) {
@@ -628,7 +628,7 @@ int cmd_report(int argc, char **argv)
     wl_device_desc dev;
     double gbps = 0;
     if (wl_context_device(ctx, &dev) != WL_OK || sweep_print_setup(ctx, &fi, stdout, &gbps) != CLI_OK) goto done;
-    if (sweep_open(ctx, &fi, sh, (unsigned)a.reps, &sw) != CLI_OK) goto done;
+    if (sweep_open(ctx, &fi, &files, (unsigned)a.reps, &sw) != CLI_OK) goto done;
     sw.triad_gbps = gbps;
 
     for (size_t e = 0; e < env_count; e++) {
@@ -686,7 +686,8 @@ int cmd_report(int argc, char **argv)
         fprintf(stderr, "relight report: cannot write %s/meta.json\n", partial);
         goto done;
     }
-    write_meta(csv, &a, command, &fi, sweep_sh_terms(sh), &dev, gbps, S, scene != NULL, &plan, envs, env_count);
+    write_meta(csv, &a, command, &fi, sweep_file_terms(&files, SWEEP_FILE_SH), &dev, gbps, S, scene != NULL, &plan,
+               envs, env_count);
     int bad = fclose(csv) != 0;
     csv = NULL;
     if (bad) {
@@ -726,7 +727,7 @@ done:
     free(ref);
     free(img);
     sweep_close(&sw);
-    sweep_sh_close(sh);
+    sweep_files_close(&files);
     wl_scene_release(scene);
     cli_frame_inputs_close(&fi);
     wl_context_release(ctx);

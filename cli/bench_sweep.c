@@ -638,8 +638,7 @@ int sweep_print_setup(wl_context ctx, const cli_frame_inputs *fi, FILE *out, dou
     wl_result r = wl_context_device(ctx, &dev);
     if (r == WL_OK) r = wl_measure_bandwidth(ctx, (size_t)128 << 20, 10, gbps);
     if (r != WL_OK) return cli_fail(ctx, r, "measuring bandwidth");
-    fprintf(out, "device: [%u] %s / %s (%s, %u compute units)\n", dev.index, dev.platform, dev.name, dev.version,
-            dev.compute_units);
+    cli_print_device(out, &dev);
     fprintf(out,
             "transport: %ux%u pixels, %zu rows, cube 6x%ux%u (%zu terms), %llu stored coefficients (%.2f%% of dense), "
             "%.1f MiB\n",

@@ -1,10 +1,11 @@
-/* Shared by the relight subcommands: argument helpers and error reporting. Each subcommand
- * lives in cli/cmd_<name>.c and has the signature of wl_cmd_fn. */
+/* Shared by the relight subcommands: argument helpers, the device, progress and error reporting.
+ * Each subcommand lives in cli/commands/cmd_<name>.c and has the signature of wl_cmd_fn. */
 #ifndef RELIGHT_CLI_H
 #define RELIGHT_CLI_H
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "wavelight.h"
 
@@ -27,8 +28,28 @@ int cli_parse_uint(const char *s, unsigned long long max, unsigned long long *ou
 int cli_parse_double(const char *s, double *out);
 /* Terms: "K" (a count) or "P%" (a percentage of total), rounded to nearest, at least 0. */
 int cli_parse_terms(const char *s, size_t total, size_t *out);
+/* An option that takes one value, kept as given: {"--env", &env_path}. */
+typedef struct cli_value_opt {
+    const char *name;
+    const char **value;
+} cli_value_opt;
+#define CLI_COUNT(a) (sizeof(a) / sizeof((a)[0]))
+/* Takes argv[*i] and its value if it is one of the count opts and a value follows (advancing *i
+ * past the value) and returns 1; returns 0 otherwise (without a value it is the caller's unknown
+ * argument). */
+int cli_value_arg(const cli_value_opt *opts, size_t count, int argc, char **argv, int *i);
+/* The end of an argument loop with one positional argument (what: "scene", "input"): an option
+ * nobody took is an error, so is a second positional; else *slot takes arg. CLI_OK or CLI_USAGE
+ * after printing why. */
+int cli_positional(const char *cmd, const char *usage, const char *arg, const char **slot, const char *what);
+
+/* Closes *f and sets it to NULL; nonzero when the close failed (what was written may be lost). */
+int cli_fclose(FILE **f);
+
 /* Creates the context for --device (NULL: $WAVELIGHT_DEVICE or device 0), printing errors. */
 int cli_context(const char *device, wl_context *out);
+/* "device: [index] platform / name (version, N compute units)", the line benchmarks start with. */
+void cli_print_device(FILE *out, const wl_device_desc *dev);
 /* Prints the warnings a loaded environment's report carries (negatives clamped, NaN/Inf replaced). */
 void cli_env_warnings(const char *path, const wl_env_report *rep);
 
@@ -42,6 +63,8 @@ typedef struct cli_progress {
 } cli_progress;
 
 void cli_progress_init(cli_progress *p);
+/* Inits p and makes it po's progress callback. */
+void cli_progress_precompute(cli_progress *p, wl_precompute_options *po);
 int cli_progress_cb(void *user, uint64_t done, uint64_t total);
 void cli_progress_end(cli_progress *p); /* ends the bar's line */
 int cli_interrupted(void);
@@ -91,6 +114,9 @@ void cli_scene_args_free(cli_scene_args *s);
 
 /* Prints the scene's notes (elements ignored because they do not change the image) to stderr. */
 void cli_scene_notes(wl_scene scene);
+/* Loads the scene at path with the -D values of sa and prints its notes; the caller reports a
+ * failure (the context has the message). */
+wl_result cli_scene_load(wl_context ctx, const char *path, const cli_scene_args *sa, wl_scene *out);
 
 int cmd_devices(int argc, char **argv);
 int cmd_env(int argc, char **argv);

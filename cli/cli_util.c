@@ -1,4 +1,4 @@
-/* Argument parsing and error printing shared by the relight subcommands. */
+/* Argument parsing, the device, progress and error printing shared by the relight subcommands. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <math.h>
@@ -71,6 +71,32 @@ int cli_parse_terms(const char *s, size_t total, size_t *out)
     return 0;
 }
 
+int cli_value_arg(const cli_value_opt *opts, size_t count, int argc, char **argv, int *i)
+{
+    if (*i + 1 >= argc) return 0;
+    for (size_t o = 0; o < count; o++)
+        if (!strcmp(argv[*i], opts[o].name)) {
+            *opts[o].value = argv[++*i];
+            return 1;
+        }
+    return 0;
+}
+
+int cli_positional(const char *cmd, const char *usage, const char *arg, const char **slot, const char *what)
+{
+    if (arg[0] == '-' && arg[1]) return cli_usage(cmd, usage, "unknown option \"%s\" (or it needs a value)", arg);
+    if (*slot) return cli_usage(cmd, usage, "more than one %s (\"%s\", \"%s\")", what, *slot, arg);
+    *slot = arg;
+    return CLI_OK;
+}
+
+int cli_fclose(FILE **f)
+{
+    int bad = fclose(*f) != 0;
+    *f = NULL;
+    return bad;
+}
+
 int cli_context(const char *device, wl_context *out)
 {
     wl_context_options opts = WL_CONTEXT_OPTIONS_DEFAULT;
@@ -78,6 +104,12 @@ int cli_context(const char *device, wl_context *out)
     wl_result r = wl_context_create(&opts, out);
     if (r != WL_OK) return cli_fail(NULL, r, "opening the OpenCL device");
     return CLI_OK;
+}
+
+void cli_print_device(FILE *out, const wl_device_desc *dev)
+{
+    fprintf(out, "device: [%u] %s / %s (%s, %u compute units)\n", dev->index, dev->platform, dev->name,
+            dev->version, dev->compute_units);
 }
 
 /* Prints the warnings that loading left in the report (the library itself never prints). */
@@ -131,6 +163,13 @@ void cli_progress_init(cli_progress *p)
     sigaction(SIGTERM, &sa, NULL);
 }
 
+void cli_progress_precompute(cli_progress *p, wl_precompute_options *po)
+{
+    cli_progress_init(p);
+    po->progress = cli_progress_cb;
+    po->progress_user = p;
+}
+
 int cli_progress_cb(void *user, uint64_t done, uint64_t total)
 {
     cli_progress *p = user;
@@ -164,6 +203,16 @@ void cli_scene_notes(wl_scene scene)
 {
     size_t n = wl_scene_note_count(scene);
     for (size_t i = 0; i < n; i++) fprintf(stderr, "relight: note: %s\n", wl_scene_note(scene, i));
+}
+
+wl_result cli_scene_load(wl_context ctx, const char *path, const cli_scene_args *sa, wl_scene *out)
+{
+    wl_scene_options so = WL_SCENE_OPTIONS_DEFAULT;
+    so.defines = sa->defines;
+    so.define_count = sa->define_count;
+    wl_result r = wl_scene_load(ctx, path, &so, out);
+    if (r == WL_OK) cli_scene_notes(*out);
+    return r;
 }
 
 double cli_now(void) { return mono_s(); }

@@ -35,9 +35,12 @@ int cmd_approx(int argc, char **argv)
     unsigned long long n = 0;
     int clamp = 0;
     double normal[3] = {0, 1, 0};
+    const cli_value_opt values[] = {{"--terms", &terms}, {"--select", &select}, {"--basis", &basis_name},
+                                    {"-o", &out},         {"--device", &device}};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int has = i + 1 < argc;
+        if (cli_value_arg(values, CLI_COUNT(values), argc, argv, &i)) continue;
         if (!strcmp(a, "--help")) {
             printf("usage: %s\nKeeps the K largest Haar coefficients of ENV's cubemap (K may be a percentage\n"
                    "of the 6 N^2 terms) and prints the solid-angle-weighted relative L2 lighting error.\n"
@@ -49,12 +52,7 @@ int cmd_approx(int argc, char **argv)
             return CLI_OK;
         } else if (!strcmp(a, "--cube") && has) {
             if (cli_parse_uint(argv[++i], WL_CUBE_MAX, &n)) return cli_usage("approx", USAGE, "bad --cube \"%s\"", argv[i]);
-        } else if (!strcmp(a, "--terms") && has) terms = argv[++i];
-        else if (!strcmp(a, "--select") && has) select = argv[++i];
-        else if (!strcmp(a, "--basis") && has) basis_name = argv[++i];
-        else if (!strcmp(a, "-o") && has) out = argv[++i];
-        else if (!strcmp(a, "--device") && has) device = argv[++i];
-        else if (!strcmp(a, "--clamp")) clamp = 1;
+        } else if (!strcmp(a, "--clamp")) clamp = 1;
         else if (!strcmp(a, "--normal") && has) {
             if (sscanf(argv[++i], "%lf,%lf,%lf", &normal[0], &normal[1], &normal[2]) != 3)
                 return cli_usage("approx", USAGE, "bad --normal \"%s\" (want X,Y,Z)", argv[i]);

@@ -46,9 +46,12 @@ int cmd_bench(int argc, char **argv)
     const char *path = NULL, *env_path = NULL, *csv_path = NULL, *device = NULL, *select = NULL, *sh_terms = NULL;
     const char *ref_path = NULL, *terms = "10,20,50,100,200,500,1000";
     unsigned long long reps = 20;
+    const cli_value_opt values[] = {{"--env", &env_path},   {"--csv", &csv_path},      {"--device", &device},
+                                    {"--terms", &terms},    {"--select", &select},     {"--sh-terms", &sh_terms},
+                                    {"--reference", &ref_path}};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
-        int has = i + 1 < argc;
+        if (cli_value_arg(values, CLI_COUNT(values), argc, argv, &i)) continue;
         if (!strcmp(a, "--help")) {
             printf("usage: %s\n"
                    "Without --select: magnitude, transport, area and linear (the coarsest terms), and sh\n"
@@ -57,14 +60,7 @@ int cmd_bench(int argc, char **argv)
                    "term; --reference REF.exr (relight reference) adds image_rel_l2_ref against it.\n",
                    USAGE);
             return CLI_OK;
-        } else if (!strcmp(a, "--env") && has) env_path = argv[++i];
-        else if (!strcmp(a, "--csv") && has) csv_path = argv[++i];
-        else if (!strcmp(a, "--device") && has) device = argv[++i];
-        else if (!strcmp(a, "--terms") && has) terms = argv[++i];
-        else if (!strcmp(a, "--select") && has) select = argv[++i];
-        else if (!strcmp(a, "--sh-terms") && has) sh_terms = argv[++i];
-        else if (!strcmp(a, "--reference") && has) ref_path = argv[++i];
-        else if (!strcmp(a, "--reps") && has) {
+        } else if (!strcmp(a, "--reps") && i + 1 < argc) {
             if (cli_parse_uint(argv[++i], 10000, &reps) || reps == 0) return cli_usage("bench", USAGE, "bad --reps");
         } else if (a[0] == '-' || path) return cli_usage("bench", USAGE, "unexpected argument \"%s\"", a);
         else path = a;
@@ -131,9 +127,7 @@ int cmd_bench(int argc, char **argv)
            "of the triad's %.2f GB/s measured above;\n"
            "dense/x: the dense product's multiply-adds over the entries touched.\n", gbps);
     if (csv) {
-        int bad = fclose(csv) != 0;
-        csv = NULL;
-        if (bad || rename(tmp, csv_path) != 0) {
+        if (cli_fclose(&csv) != 0 || rename(tmp, csv_path) != 0) {
             fprintf(stderr, "relight bench: cannot write %s\n", csv_path);
             remove(tmp);
             goto done;

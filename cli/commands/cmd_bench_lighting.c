@@ -17,9 +17,11 @@ int cmd_bench_lighting(int argc, char **argv)
 {
     const char *device = NULL, *terms = "1%", *select = "magnitude";
     unsigned long long n = 64, reps = 200, rows = 16384, row_n = 32;
+    const cli_value_opt values[] = {{"--terms", &terms}, {"--select", &select}, {"--device", &device}};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int has = i + 1 < argc;
+        if (cli_value_arg(values, CLI_COUNT(values), argc, argv, &i)) continue;
         if (!strcmp(a, "--help")) {
             printf("usage: %s\nDefaults: --cube 64 --terms 1%% --select magnitude --reps 200 --rows 16384 --row-cube 32\n", USAGE);
             return CLI_OK;
@@ -31,10 +33,7 @@ int cmd_bench_lighting(int argc, char **argv)
             if (cli_parse_uint(argv[++i], 1u << 24, &rows)) return cli_usage("bench-lighting", USAGE, "bad --rows");
         } else if (!strcmp(a, "--row-cube") && has) {
             if (cli_parse_uint(argv[++i], WL_CUBE_MAX, &row_n)) return cli_usage("bench-lighting", USAGE, "bad --row-cube");
-        } else if (!strcmp(a, "--terms") && has) terms = argv[++i];
-        else if (!strcmp(a, "--select") && has) select = argv[++i];
-        else if (!strcmp(a, "--device") && has) device = argv[++i];
-        else return cli_usage("bench-lighting", USAGE, "unexpected argument \"%s\"", a);
+        } else return cli_usage("bench-lighting", USAGE, "unexpected argument \"%s\"", a);
     }
     wl_select_scheme scheme;
     if (wl_select_scheme_parse(select, &scheme) != WL_OK || scheme == WL_SELECT_TRANSPORT)
@@ -49,8 +48,7 @@ int cmd_bench_lighting(int argc, char **argv)
     printf("relight bench-lighting\n");
     printf("command: relight bench-lighting --cube %llu --terms %s --select %s --reps %llu --rows %llu --row-cube %llu%s%s\n",
            n, terms, select, reps, rows, row_n, device ? " --device " : "", device ? device : "");
-    printf("device: [%u] %s / %s (%s, %u compute units)\n", dev.index, dev.platform, dev.name, dev.version,
-           dev.compute_units);
+    cli_print_device(stdout, &dev);
 
     int rc = CLI_FAIL;
     const unsigned sky_w = 1024;

@@ -14,9 +14,11 @@ int cmd_bench_sh(int argc, char **argv)
 {
     const char *device = NULL;
     unsigned long long n = 64, K = 400, reps = 50;
+    const cli_value_opt values[] = {{"--device", &device}};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int has = i + 1 < argc;
+        if (cli_value_arg(values, CLI_COUNT(values), argc, argv, &i)) continue;
         if (!strcmp(a, "--help")) {
             printf("usage: %s\nDefaults: --cube 64 --terms 400 --reps 50\n", USAGE);
             return CLI_OK;
@@ -27,8 +29,7 @@ int cmd_bench_sh(int argc, char **argv)
                 return cli_usage("bench-sh", USAGE, "bad --terms (at most %d)", WL_SH_MAX_ORDER * WL_SH_MAX_ORDER);
         } else if (!strcmp(a, "--reps") && has) {
             if (cli_parse_uint(argv[++i], 100000, &reps) || reps == 0) return cli_usage("bench-sh", USAGE, "bad --reps");
-        } else if (!strcmp(a, "--device") && has) device = argv[++i];
-        else return cli_usage("bench-sh", USAGE, "unexpected argument \"%s\"", a);
+        } else return cli_usage("bench-sh", USAGE, "unexpected argument \"%s\"", a);
     }
     wl_context ctx;
     if (cli_context(device, &ctx)) return CLI_FAIL;

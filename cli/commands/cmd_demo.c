@@ -65,16 +65,16 @@ int cmd_demo(int argc, char **argv)
     const char *out = "demo.png", *device = NULL;
     unsigned long long n = 32, res = 128;
     double exposure = 0;
+    const cli_value_opt values[] = {{"-o", &out}, {"--device", &device}};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int has = i + 1 < argc;
+        if (cli_value_arg(values, CLI_COUNT(values), argc, argv, &i)) continue;
         if (!strcmp(a, "--help")) {
             printf("usage: %s\nDefaults: --size 128 --cube 32. The scene and the sky are written to a\n"
                    "temporary folder and removed afterwards.\n", USAGE);
             return CLI_OK;
-        } else if (!strcmp(a, "-o") && has) out = argv[++i];
-        else if (!strcmp(a, "--device") && has) device = argv[++i];
-        else if (!strcmp(a, "--cube") && has) {
+        } else if (!strcmp(a, "--cube") && has) {
             if (cli_parse_uint(argv[++i], WL_CUBE_MAX, &n)) return cli_usage("demo", USAGE, "bad --cube \"%s\"", argv[i]);
         } else if (!strcmp(a, "--size") && has) {
             if (cli_parse_uint(argv[++i], 4096, &res) || res == 0) return cli_usage("demo", USAGE, "bad --size \"%s\"", argv[i]);
@@ -126,9 +126,7 @@ int cmd_demo(int argc, char **argv)
     po.cube = (unsigned)n;
     po.samples = 1;
     cli_progress pg;
-    cli_progress_init(&pg);
-    po.progress = cli_progress_cb;
-    po.progress_user = &pg;
+    cli_progress_precompute(&pg, &po);
     wl_precompute_stats ps = {0};
     ps.size = sizeof ps;
     r = wl_precompute(scene, wlt_path, &po, &ps);

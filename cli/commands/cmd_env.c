@@ -14,9 +14,11 @@ int cmd_env(int argc, char **argv)
     const char *in = NULL, *out = NULL, *device = NULL;
     unsigned long long n = 0, width = 0;
     int clamp = 0;
+    const cli_value_opt values[] = {{"-o", &out}, {"--output", &out}, {"--device", &device}};
     for (int a = 1; a < argc; a++) {
         const char *arg = argv[a];
         int has_value = a + 1 < argc;
+        if (cli_value_arg(values, CLI_COUNT(values), argc, argv, &a)) continue;
         if (!strcmp(arg, "--help")) {
             printf("usage: %s\n"
                    "Filters IN (lat-long, 2:1, Mitsuba's envmap convention) into an N x N cubemap\n"
@@ -33,18 +35,10 @@ int cmd_env(int argc, char **argv)
             if (cli_parse_uint(argv[++a], 65536, &width) || width < 4 || width % 2)
                 return cli_usage("env", USAGE, "--width wants an even number from 4 to 65536, not \"%s\"",
                                  argv[a]);
-        } else if ((!strcmp(arg, "-o") || !strcmp(arg, "--output")) && has_value) {
-            out = argv[++a];
-        } else if (!strcmp(arg, "--device") && has_value) {
-            device = argv[++a];
         } else if (!strcmp(arg, "--clamp")) {
             clamp = 1;
-        } else if (arg[0] == '-' && arg[1]) {
-            return cli_usage("env", USAGE, "unknown option \"%s\" (or it needs a value)", arg);
-        } else if (!in) {
-            in = arg;
-        } else {
-            return cli_usage("env", USAGE, "more than one input (\"%s\", \"%s\")", in, arg);
+        } else if (cli_positional("env", USAGE, arg, &in, "input") != CLI_OK) {
+            return CLI_USAGE;
         }
     }
     if (!in) return cli_usage("env", USAGE, "no input image");
@@ -64,12 +58,7 @@ int cmd_env(int argc, char **argv)
         wl_context_release(ctx);
         return rc;
     }
-    if (rep.negative_clamped)
-        fprintf(stderr, "relight: warning: %s: clamped %zu negative values to 0\n", in,
-                rep.negative_clamped);
-    if (rep.nonfinite_clamped)
-        fprintf(stderr, "relight: warning: %s: replaced %zu NaN/Inf values (--clamp)\n", in,
-                rep.nonfinite_clamped);
+    cli_env_warnings(in, &rep);
     r = wl_cubemap_save_latlong(cube, out, (unsigned)width);
     if (r != WL_OK) {
         int rc = cli_fail(ctx, r, "env");

@@ -10,13 +10,14 @@ static const char *USAGE = "relight info T.wlt [--device SEL]";
 int cmd_info(int argc, char **argv)
 {
     const char *path = NULL, *device = NULL;
+    const cli_value_opt values[] = {{"--device", &device}};
     for (int i = 1; i < argc; i++) {
+        if (cli_value_arg(values, CLI_COUNT(values), argc, argv, &i)) continue;
         if (!strcmp(argv[i], "--help")) {
             printf("usage: %s\nValidates a transport file and prints what it holds and its sparsity.\n",
                    USAGE);
             return CLI_OK;
-        } else if (!strcmp(argv[i], "--device") && i + 1 < argc) device = argv[++i];
-        else if (argv[i][0] == '-' || path) return cli_usage("info", USAGE, "unexpected argument \"%s\"", argv[i]);
+        } else if (argv[i][0] == '-' || path) return cli_usage("info", USAGE, "unexpected argument \"%s\"", argv[i]);
         else path = argv[i];
     }
     if (!path) return cli_usage("info", USAGE, "no transport file given");

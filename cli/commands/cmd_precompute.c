@@ -24,12 +24,13 @@ int cmd_precompute(int argc, char **argv)
     cli_scene_args sa = {0};
     int bench = 0;
     int rc = CLI_OK;
+    const cli_value_opt values[] = {{"-o", &out}, {"--output", &out}, {"--device", &device}};
     for (int a = 1; a < argc; a++) {
         const char *arg = argv[a];
         int has_value = a + 1 < argc;
         int took = cli_scene_arg("precompute", USAGE, argc, argv, &a, &sa, &rc);
         if (took < 0) goto done;
-        if (took) continue;
+        if (took || cli_value_arg(values, CLI_COUNT(values), argc, argv, &a)) continue;
         if (!strcmp(arg, "--help")) {
             printf("usage: %s\n"
                    "Traces the transport of SCENE (Mitsuba 3 XML) with Embree: image mode (the\n"
@@ -58,10 +59,6 @@ int cmd_precompute(int argc, char **argv)
                 rc = cli_usage("precompute", USAGE, "--mode wants image or vertex, not \"%s\"", m);
                 goto done;
             }
-        } else if ((!strcmp(arg, "-o") || !strcmp(arg, "--output")) && has_value) {
-            out = argv[++a];
-        } else if (!strcmp(arg, "--device") && has_value) {
-            device = argv[++a];
         } else if (!strcmp(arg, "--sh") && has_value) {
             unsigned long long K = 0, L = 0;
             if (!cli_parse_uint(argv[++a], 1024, &K))
@@ -77,13 +74,7 @@ int cmd_precompute(int argc, char **argv)
             po.resume = 1;
         } else if (!strcmp(arg, "--bench-rays")) {
             bench = 1;
-        } else if (arg[0] == '-' && arg[1]) {
-            rc = cli_usage("precompute", USAGE, "unknown option \"%s\" (or it needs a value)", arg);
-            goto done;
-        } else if (!scene_path) {
-            scene_path = arg;
-        } else {
-            rc = cli_usage("precompute", USAGE, "more than one scene (\"%s\", \"%s\")", scene_path, arg);
+        } else if ((rc = cli_positional("precompute", USAGE, arg, &scene_path, "scene")) != CLI_OK) {
             goto done;
         }
     }
@@ -104,21 +95,15 @@ int cmd_precompute(int argc, char **argv)
         rc = CLI_FAIL;
         goto done;
     }
-    wl_scene_options so = WL_SCENE_OPTIONS_DEFAULT;
-    so.defines = sa.defines;
-    so.define_count = sa.define_count;
     wl_scene scene = NULL;
-    wl_result r = wl_scene_load(ctx, scene_path, &so, &scene);
+    wl_result r = cli_scene_load(ctx, scene_path, &sa, &scene);
     if (r != WL_OK) {
         rc = cli_fail(ctx, r, "precompute");
         wl_context_release(ctx);
         goto done;
     }
-    cli_scene_notes(scene);
     cli_progress pg;
-    cli_progress_init(&pg);
-    po.progress = cli_progress_cb;
-    po.progress_user = &pg;
+    cli_progress_precompute(&pg, &po);
     wl_precompute_stats st;
     memset(&st, 0, sizeof st);
     st.size = sizeof st;

@@ -18,12 +18,12 @@ int cmd_reference(int argc, char **argv)
     wl_reference_options ro = WL_REFERENCE_OPTIONS_DEFAULT;
     cli_scene_args sa = {0};
     int rc = CLI_OK;
+    const cli_value_opt values[] = {{"-o", &out}, {"--output", &out}, {"--env", &env_path}, {"--device", &device}};
     for (int a = 1; a < argc; a++) {
         const char *arg = argv[a];
-        int has_value = a + 1 < argc;
         int took = cli_scene_arg("reference", USAGE, argc, argv, &a, &sa, &rc);
         if (took < 0) goto done;
-        if (took) continue;
+        if (took || cli_value_arg(values, CLI_COUNT(values), argc, argv, &a)) continue;
         if (!strcmp(arg, "--help")) {
             printf("usage: %s\n"
                    "Renders SCENE by brute force: per pixel sample, the camera ray's hit point is\n"
@@ -32,19 +32,7 @@ int cmd_reference(int argc, char **argv)
                    "replaces the scene's environment image (its to_world and scale still apply).\n",
                    USAGE);
             goto done;
-        } else if ((!strcmp(arg, "-o") || !strcmp(arg, "--output")) && has_value) {
-            out = argv[++a];
-        } else if (!strcmp(arg, "--env") && has_value) {
-            env_path = argv[++a];
-        } else if (!strcmp(arg, "--device") && has_value) {
-            device = argv[++a];
-        } else if (arg[0] == '-' && arg[1]) {
-            rc = cli_usage("reference", USAGE, "unknown option \"%s\" (or it needs a value)", arg);
-            goto done;
-        } else if (!scene_path) {
-            scene_path = arg;
-        } else {
-            rc = cli_usage("reference", USAGE, "more than one scene (\"%s\", \"%s\")", scene_path, arg);
+        } else if ((rc = cli_positional("reference", USAGE, arg, &scene_path, "scene")) != CLI_OK) {
             goto done;
         }
     }
@@ -69,17 +57,13 @@ int cmd_reference(int argc, char **argv)
         rc = CLI_FAIL;
         goto done;
     }
-    wl_scene_options so = WL_SCENE_OPTIONS_DEFAULT;
-    so.defines = sa.defines;
-    so.define_count = sa.define_count;
     wl_scene scene = NULL;
     wl_environment env = NULL;
     float *rgb = NULL;
     wl_scene_info info;
     memset(&info, 0, sizeof info);
     info.size = sizeof info;
-    wl_result r = wl_scene_load(ctx, scene_path, &so, &scene);
-    if (r == WL_OK) cli_scene_notes(scene);
+    wl_result r = cli_scene_load(ctx, scene_path, &sa, &scene);
     if (r == WL_OK) r = wl_scene_get_info(scene, &info);
     if (r == WL_OK) r = wl_environment_from_scene(scene, env_path, &env);
     if (r == WL_OK) {

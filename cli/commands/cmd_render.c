@@ -42,9 +42,12 @@ int cmd_render(int argc, char **argv)
                *device = NULL, *ply_colors = NULL;
     double exposure = 0;
     unsigned width = 0, height = 0, samples = 0;
+    const cli_value_opt values[] = {{"--env", &env_path}, {"-o", &out},         {"--terms", &terms},
+                                    {"--select", &select}, {"--device", &device}, {"--ply-colors", &ply_colors}};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int has = i + 1 < argc;
+        if (cli_value_arg(values, CLI_COUNT(values), argc, argv, &i)) continue;
         if (!strcmp(a, "--help")) {
             printf("usage: %s\nWithout --env the scene's own envmap is used, with its to_world and scale (or the\n"
                    "constant environment the file records); --env replaces the image and keeps the scene's\n"
@@ -57,13 +60,7 @@ int cmd_render(int argc, char **argv)
                    "samples per pixel (--samples, default 2), interpolating the colours across triangles,\n"
                    "with the environment behind.\n", USAGE);
             return CLI_OK;
-        } else if (!strcmp(a, "--env") && has) env_path = argv[++i];
-        else if (!strcmp(a, "-o") && has) out = argv[++i];
-        else if (!strcmp(a, "--terms") && has) terms = argv[++i];
-        else if (!strcmp(a, "--select") && has) select = argv[++i];
-        else if (!strcmp(a, "--device") && has) device = argv[++i];
-        else if (!strcmp(a, "--ply-colors") && has) ply_colors = argv[++i];
-        else if (!strcmp(a, "--exposure") && has) {
+        } else if (!strcmp(a, "--exposure") && has) {
             if (cli_parse_double(argv[++i], &exposure)) return cli_usage("render", USAGE, "bad --exposure \"%s\"", argv[i]);
         } else if (!strcmp(a, "--size") && has) {
             if (parse_size(argv[++i], &width, &height))

@@ -307,12 +307,15 @@ typedef struct report_args {
 static int parse(int argc, char **argv, report_args *a)
 {
     int rc = CLI_OK;
+    const cli_value_opt values[] = {{"-o", &a->out},           {"--scene", &a->scene},   {"--terms", &a->terms},
+                                    {"--sh-terms", &a->sh_terms}, {"--select", &a->select}, {"--device", &a->device},
+                                    {"--preamble", &a->preamble}};
     for (int i = 1; i < argc; i++) {
         const char *s = argv[i];
         int has = i + 1 < argc;
         int took = cli_scene_arg("report", USAGE, argc, argv, &i, &a->sa, &rc);
         if (took < 0) return rc;
-        if (took) continue;
+        if (took || cli_value_arg(values, CLI_COUNT(values), argc, argv, &i)) continue;
         if (!strcmp(s, "--help")) {
             printf("usage: %s\n"
                    "Sweeps every method (wavelets by magnitude, transport and area; linear wavelets; SH when\n"
@@ -333,14 +336,7 @@ static int parse(int argc, char **argv, report_args *a)
                     return cli_usage("report", USAGE, "more than %d environments", REPORT_MAX_ENVS);
                 a->envs[a->env_count++] = argv[++i];
             }
-        } else if (!strcmp(s, "-o") && has) a->out = argv[++i];
-        else if (!strcmp(s, "--scene") && has) a->scene = argv[++i];
-        else if (!strcmp(s, "--terms") && has) a->terms = argv[++i];
-        else if (!strcmp(s, "--sh-terms") && has) a->sh_terms = argv[++i];
-        else if (!strcmp(s, "--select") && has) a->select = argv[++i];
-        else if (!strcmp(s, "--device") && has) a->device = argv[++i];
-        else if (!strcmp(s, "--preamble") && has) a->preamble = argv[++i];
-        else if (!strcmp(s, "--k") && has) {
+        } else if (!strcmp(s, "--k") && has) {
             if (cli_parse_uint(argv[++i], 1u << 30, &a->k) || a->k == 0)
                 return cli_usage("report", USAGE, "--k wants a positive number of terms, not \"%s\"", argv[i]);
         } else if (!strcmp(s, "--reps") && has) {
@@ -608,15 +604,11 @@ int cmd_report(int argc, char **argv)
             fprintf(stderr, "relight report: %s belongs to another precompute than %s\n", miss_path, a.wlt);
             goto done;
         }
-        wl_scene_options so = WL_SCENE_OPTIONS_DEFAULT;
-        so.defines = a.sa.defines;
-        so.define_count = a.sa.define_count;
-        wl_result r = wl_scene_load(ctx, a.scene, &so, &scene);
+        wl_result r = cli_scene_load(ctx, a.scene, &a.sa, &scene);
         if (r != WL_OK) {
             cli_fail(ctx, r, "loading the scene");
             goto done;
         }
-        cli_scene_notes(scene);
         if (check_scene(a.scene, scene, a.wlt, info) != 0) goto done;
     }
     if (prepare_dirs(a.out, partial) != CLI_OK) goto done;
@@ -662,9 +654,7 @@ int cmd_report(int argc, char **argv)
         }
         fputs(SWEEP_CSV_HEADER, csv);
         if (sweep_run(&sw, &plan, sweep_base_name(v->path), scene ? ref : NULL, stdout, csv) != CLI_OK) goto done;
-        int bad = fclose(csv) != 0;
-        csv = NULL;
-        if (bad) {
+        if (cli_fclose(&csv) != 0) {
             fprintf(stderr, "relight report: cannot write %s\n", path);
             goto done;
         }
@@ -688,9 +678,7 @@ int cmd_report(int argc, char **argv)
     }
     write_meta(csv, &a, command, &fi, sweep_file_terms(&files, SWEEP_FILE_SH), &dev, gbps, S, scene != NULL, &plan,
                envs, env_count);
-    int bad = fclose(csv) != 0;
-    csv = NULL;
-    if (bad) {
+    if (cli_fclose(&csv) != 0) {
         fprintf(stderr, "relight report: cannot write %s\n", path);
         goto done;
     }

@@ -174,7 +174,7 @@ struct sweep_method_row {
     int by_default;         /* in the sweep without --select (when its file is loaded) */
     sweep_term_list terms;  /* the list it runs over */
     sweep_file file;        /* what it reads beside T.wlt */
-    wl_select_scheme scheme;
+    wl_select_scheme scheme; /* the wavelet rows' selection (the others ignore it) */
     /* Sets up a point asking for k terms (p->k: what it will use); release undoes it. */
     wl_result (*prepare)(sweep_state *s, const sweep_method_row *m, size_t k, sweep_point *p);
     wl_result (*transform)(sweep_state *s, sweep_point *p);

@@ -46,9 +46,12 @@ int cmd_bench(int argc, char **argv)
     const char *path = NULL, *env_path = NULL, *csv_path = NULL, *device = NULL, *select = NULL, *sh_terms = NULL;
     const char *ref_path = NULL, *terms = "10,20,50,100,200,500,1000";
     unsigned long long reps = 20;
+    const cli_value_opt values[] = {{"--env", &env_path},   {"--csv", &csv_path},      {"--device", &device},
+                                    {"--terms", &terms},    {"--select", &select},     {"--sh-terms", &sh_terms},
+                                    {"--reference", &ref_path}};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
-        int has = i + 1 < argc;
+        if (cli_value_arg(values, CLI_COUNT(values), argc, argv, &i)) continue;
         if (!strcmp(a, "--help")) {
             printf("usage: %s\n"
                    "Without --select: magnitude, transport, area and linear (the coarsest terms), and sh\n"
@@ -57,14 +60,7 @@ int cmd_bench(int argc, char **argv)
                    "term; --reference REF.exr (relight reference) adds image_rel_l2_ref against it.\n",
                    USAGE);
             return CLI_OK;
-        } else if (!strcmp(a, "--env") && has) env_path = argv[++i];
-        else if (!strcmp(a, "--csv") && has) csv_path = argv[++i];
-        else if (!strcmp(a, "--device") && has) device = argv[++i];
-        else if (!strcmp(a, "--terms") && has) terms = argv[++i];
-        else if (!strcmp(a, "--select") && has) select = argv[++i];
-        else if (!strcmp(a, "--sh-terms") && has) sh_terms = argv[++i];
-        else if (!strcmp(a, "--reference") && has) ref_path = argv[++i];
-        else if (!strcmp(a, "--reps") && has) {
+        } else if (!strcmp(a, "--reps") && i + 1 < argc) {
             if (cli_parse_uint(argv[++i], 10000, &reps) || reps == 0) return cli_usage("bench", USAGE, "bad --reps");
         } else if (a[0] == '-' || path) return cli_usage("bench", USAGE, "unexpected argument \"%s\"", a);
         else path = a;
@@ -77,33 +73,30 @@ int cmd_bench(int argc, char **argv)
     cli_frame_inputs fi;
     sweep_state sw;
     memset(&sw, 0, sizeof sw);
-    wl_sh_transport sh = NULL;
+    sweep_files files;
+    memset(&files, 0, sizeof files);
     float *ref = NULL;
     FILE *csv = NULL;
-    char tmp[4200] = "", sh_path[4200];
-    snprintf(sh_path, sizeof sh_path, "%s.sh", path);
+    char tmp[4200] = "";
     if (cli_frame_inputs_open(ctx, "bench", path, env_path, &fi) != CLI_OK) goto done;
     const wl_transport_info info = fi.info;
     size_t total = 6 * (size_t)info.n * info.n;
-    if ((rc = sweep_sh_open(ctx, "bench", sh_path, select, &sh)) != CLI_OK) goto done;
+    if ((rc = sweep_files_open(ctx, path, select, &files)) != CLI_OK) goto done;
     rc = CLI_FAIL;
     sweep_plan plan;
-    int prc = sweep_plan_parse("bench", select, terms, sh_terms, total, sweep_sh_terms(sh), sh_path,
-                               (unsigned)reps, &plan);
+    int prc = sweep_plan_parse("bench", select, terms, sh_terms, total, &files, (unsigned)reps, &plan);
     if (prc != CLI_OK) {
         rc = prc;
         goto done;
     }
     if (ref_path && sweep_read_reference(ctx, "bench", ref_path, &info, &ref) != CLI_OK) goto done;
-    if (sweep_open(ctx, &fi, sh, (unsigned)reps, &sw) != CLI_OK || sweep_set_env(&sw) != CLI_OK) goto done;
+    if (sweep_open(ctx, &fi, &files, (unsigned)reps, &sw) != CLI_OK || sweep_set_env(&sw) != CLI_OK) goto done;
 
     const char *envp = env_path ? env_path : info.envmap;
-    char sh_list[512] = "";
-    for (size_t i = 0, at = 0; i < plan.sh_term_count && at + 8 < sizeof sh_list; i++)
-        at += (size_t)snprintf(sh_list + at, sizeof sh_list - at, "%s%zu", i ? "," : "", plan.sh_terms[i]);
-    printf("relight bench\ncommand: relight bench %s --env %s --terms %s%s%s%s%s --reps %llu%s%s%s%s%s%s\n", path,
-           envp, terms, select ? " --select " : "", select ? select : "", plan.has_sh ? " --sh-terms " : "",
-           sh_list, reps, ref_path ? " --reference " : "",
+    char lists[512];
+    sweep_plan_options(&plan, lists, sizeof lists);
+    printf("relight bench\ncommand: relight bench %s --env %s --terms %s%s%s%s --reps %llu%s%s%s%s%s%s\n", path,
+           envp, terms, select ? " --select " : "", select ? select : "", lists, reps, ref_path ? " --reference " : "",
            ref_path ? ref_path : "", csv_path ? " --csv " : "", csv_path ? csv_path : "", device ? " --device " : "",
            device ? device : "");
     double gbps = 0;
@@ -134,9 +127,7 @@ int cmd_bench(int argc, char **argv)
            "of the triad's %.2f GB/s measured above;\n"
            "dense/x: the dense product's multiply-adds over the entries touched.\n", gbps);
     if (csv) {
-        int bad = fclose(csv) != 0;
-        csv = NULL;
-        if (bad || rename(tmp, csv_path) != 0) {
+        if (cli_fclose(&csv) != 0 || rename(tmp, csv_path) != 0) {
             fprintf(stderr, "relight bench: cannot write %s\n", csv_path);
             remove(tmp);
             goto done;
@@ -151,7 +142,7 @@ done:
     }
     wl_image_free(ref);
     sweep_close(&sw);
-    sweep_sh_close(sh);
+    sweep_files_close(&files);
     cli_frame_inputs_close(&fi);
     wl_context_release(ctx);
     return rc;

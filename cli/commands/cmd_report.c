@@ -291,12 +291,15 @@ typedef struct report_args {
 static int parse(int argc, char **argv, report_args *a)
 {
     int rc = CLI_OK;
+    const cli_value_opt values[] = {{"-o", &a->out},           {"--scene", &a->scene},   {"--terms", &a->terms},
+                                    {"--sh-terms", &a->sh_terms}, {"--select", &a->select}, {"--device", &a->device},
+                                    {"--preamble", &a->preamble}};
     for (int i = 1; i < argc; i++) {
         const char *s = argv[i];
         int has = i + 1 < argc;
         int took = cli_scene_arg("report", USAGE, argc, argv, &i, &a->sa, &rc);
         if (took < 0) return rc;
-        if (took) continue;
+        if (took || cli_value_arg(values, CLI_COUNT(values), argc, argv, &i)) continue;
         if (!strcmp(s, "--help")) {
             printf("usage: %s\n"
                    "Sweeps every method (wavelets by magnitude, transport and area; linear wavelets; SH when\n"
@@ -317,14 +320,7 @@ static int parse(int argc, char **argv, report_args *a)
                     return cli_usage("report", USAGE, "more than %d environments", REPORT_MAX_ENVS);
                 a->envs[a->env_count++] = argv[++i];
             }
-        } else if (!strcmp(s, "-o") && has) a->out = argv[++i];
-        else if (!strcmp(s, "--scene") && has) a->scene = argv[++i];
-        else if (!strcmp(s, "--terms") && has) a->terms = argv[++i];
-        else if (!strcmp(s, "--sh-terms") && has) a->sh_terms = argv[++i];
-        else if (!strcmp(s, "--select") && has) a->select = argv[++i];
-        else if (!strcmp(s, "--device") && has) a->device = argv[++i];
-        else if (!strcmp(s, "--preamble") && has) a->preamble = argv[++i];
-        else if (!strcmp(s, "--k") && has) {
+        } else if (!strcmp(s, "--k") && has) {
             if (cli_parse_uint(argv[++i], 1u << 30, &a->k) || a->k == 0)
                 return cli_usage("report", USAGE, "--k wants a positive number of terms, not \"%s\"", argv[i]);
         } else if (!strcmp(s, "--reps") && has) {
@@ -533,9 +529,8 @@ int cmd_report(int argc, char **argv)
         return rc < 0 ? CLI_OK : rc;
     }
     rc = CLI_FAIL;
-    char partial[4200], sh_path[4200], miss_path[4200], path[4200], command[8192], script[4200];
+    char partial[4200], miss_path[4200], path[4200], command[8192], script[4200];
     snprintf(partial, sizeof partial, "%s.partial", a.out);
-    snprintf(sh_path, sizeof sh_path, "%s.sh", a.wlt);
     snprintf(miss_path, sizeof miss_path, "%s.miss", a.wlt);
     shell_words(argc, argv, command, sizeof command);
     const char *python = python_path();
@@ -549,7 +544,8 @@ int cmd_report(int argc, char **argv)
     memset(&fi, 0, sizeof fi);
     sweep_state sw;
     memset(&sw, 0, sizeof sw);
-    wl_sh_transport sh = NULL;
+    sweep_files files;
+    memset(&files, 0, sizeof files);
     wl_scene scene = NULL;
     float *ref = NULL, *img = NULL;
     FILE *csv = NULL;
@@ -570,10 +566,10 @@ int cmd_report(int argc, char **argv)
     if (cli_frame_inputs_open(ctx, "report", a.wlt, a.envs[0], &fi) != CLI_OK) goto done;
     const wl_transport_info *info = &fi.info;
     size_t pixels = (size_t)info->width * info->height, total = 6 * (size_t)info->n * info->n;
-    if (sweep_sh_open(ctx, "report", sh_path, a.select, &sh) != CLI_OK) goto done;
+    if (sweep_files_open(ctx, a.wlt, a.select, &files) != CLI_OK) goto done;
     sweep_plan plan;
-    if ((rc = sweep_plan_parse("report", a.select, a.terms, a.sh_terms, total, sweep_sh_terms(sh), sh_path,
-                               (unsigned)a.reps, &plan)) != CLI_OK)
+    if ((rc = sweep_plan_parse("report", a.select, a.terms, a.sh_terms, total, &files, (unsigned)a.reps,
+                               &plan)) != CLI_OK)
         goto done;
     rc = CLI_FAIL;
     for (size_t e = 0; e < env_count; e++) {
@@ -593,15 +589,11 @@ int cmd_report(int argc, char **argv)
             fprintf(stderr, "relight report: %s belongs to another precompute than %s\n", miss_path, a.wlt);
             goto done;
         }
-        wl_scene_options so = WL_SCENE_OPTIONS_DEFAULT;
-        so.defines = a.sa.defines;
-        so.define_count = a.sa.define_count;
-        wl_result r = wl_scene_load(ctx, a.scene, &so, &scene);
+        wl_result r = cli_scene_load(ctx, a.scene, &a.sa, &scene);
         if (r != WL_OK) {
             cli_fail(ctx, r, "loading the scene");
             goto done;
         }
-        cli_scene_notes(scene);
         if (check_scene(a.scene, scene, a.wlt, info) != 0) goto done;
     }
     if (prepare_dirs(a.out, partial) != CLI_OK) goto done;
@@ -613,7 +605,7 @@ int cmd_report(int argc, char **argv)
     wl_device_desc dev;
     double gbps = 0;
     if (wl_context_device(ctx, &dev) != WL_OK || sweep_print_setup(ctx, &fi, stdout, &gbps) != CLI_OK) goto done;
-    if (sweep_open(ctx, &fi, sh, (unsigned)a.reps, &sw) != CLI_OK) goto done;
+    if (sweep_open(ctx, &fi, &files, (unsigned)a.reps, &sw) != CLI_OK) goto done;
     sw.triad_gbps = gbps;
 
     for (size_t e = 0; e < env_count; e++) {
@@ -647,9 +639,7 @@ int cmd_report(int argc, char **argv)
         }
         fputs(SWEEP_CSV_HEADER, csv);
         if (sweep_run(&sw, &plan, sweep_base_name(v->path), scene ? ref : NULL, stdout, csv) != CLI_OK) goto done;
-        int bad = fclose(csv) != 0;
-        csv = NULL;
-        if (bad) {
+        if (cli_fclose(&csv) != 0) {
             fprintf(stderr, "relight report: cannot write %s\n", path);
             goto done;
         }
@@ -671,10 +661,9 @@ int cmd_report(int argc, char **argv)
         fprintf(stderr, "relight report: cannot write %s/meta.json\n", partial);
         goto done;
     }
-    write_meta(csv, &a, command, &fi, sweep_sh_terms(sh), &dev, gbps, S, scene != NULL, &plan, envs, env_count);
-    int bad = fclose(csv) != 0;
-    csv = NULL;
-    if (bad) {
+    write_meta(csv, &a, command, &fi, sweep_file_terms(&files, SWEEP_FILE_SH), &dev, gbps, S, scene != NULL, &plan,
+               envs, env_count);
+    if (cli_fclose(&csv) != 0) {
         fprintf(stderr, "relight report: cannot write %s\n", path);
         goto done;
     }
@@ -711,7 +700,7 @@ done:
     free(ref);
     free(img);
     sweep_close(&sw);
-    sweep_sh_close(sh);
+    sweep_files_close(&files);
     wl_scene_release(scene);
     cli_frame_inputs_close(&fi);
     wl_context_release(ctx);

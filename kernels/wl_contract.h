@@ -13,6 +13,9 @@
  * kernels/double_product/sparse_product.cl reads them): bit 31 of a column's descriptor word
  * marks a dense slab; the other bits are the column's exclusive end in payload words. */
 #define WL_WLT_DENSE_FLAG 0x80000000u
+/* A dense slab is padded to a multiple of this many rows: the product reads it as float16
+ * chunks (the kernel refuses to build with another value). */
+#define WL_WLT_SLAB_ROWS 16
 
 /* The per-row marks of row_end (lib/double_product/transport.c, build_finish; read by the product
  * kernels' wl_tile_finish); any other value is the pixel the row finishes. */
@@ -27,6 +30,9 @@
 /* The SH projection of transport rows (lib/double_product/sh_transport.c, kernels/sphere/sh.cl
  * wl_sh_project_rows): rows per work-item; the host pads a chunk to a multiple of it. */
 #define WL_SHT_ROWS 8u
+/* SH terms per block of the row projection's table and of the SH product (kernels/sphere/sh.cl
+ * reads a block as one float16; the kernel refuses to build with another value). */
+#define WL_SHT_TERM_BLOCK 16
 
 /* The lighting selection (lib/wavelet/select.c, kernels/wavelet/select.cl): the radix select's
  * digits (bins per pass, passes over a 32-bit key), the largest group the host launches (the

@@ -5,6 +5,10 @@
  * wl_relight_tiles_chunks (CPUs: a work-item owns 16-row chunks, float16 over rows) and
  * wl_relight_tiles_rows (GPUs: a work-item owns rows lid, lid + L, ...). */
 
+#if WL_WLT_SLAB_ROWS != 16
+#error "slabs are read as float16 chunks: WL_WLT_SLAB_ROWS (kernels/wl_contract.h) must be 16"
+#endif
+
 /* Every row must see the same operations in the same order for any group size. */
 #pragma OPENCL FP_CONTRACT OFF
 

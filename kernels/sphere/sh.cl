@@ -8,6 +8,9 @@
 
 /* WL_SH_BLOCK (coefficients per projection group), WL_SH_CHUNKS (leaves of the reduction tree)
  * and WL_SH_RUN (texels a leaf sums in order) come from kernels/wl_contract.h. */
+#if WL_SHT_TERM_BLOCK != 16
+#error "a block of SH terms is one float16: WL_SHT_TERM_BLOCK (kernels/wl_contract.h) must be 16"
+#endif
 #define WL_SH_LEVELS 12  /* cascade levels: 2^12 runs of 16 per leaf, 8.4 M texels in all */
 
 /* Calls EMIT(index, value) for every Y_lm, l < L, at the unit direction whose SH-frame coordinates

@@ -59,7 +59,7 @@ static wl_result upload_table(wl_sht_writer w)
     wl_context ctx = w->ctx;
     unsigned n = w->meta.n, L = 1;
     while (L * L < w->meta.K) L++;
-    size_t floats = w->blocks * w->N * 16;
+    size_t floats = w->blocks * w->N * WL_SHT_TERM_BLOCK;
     float *tab = calloc(floats, sizeof *tab);
     double *y = malloc((size_t)L * L * sizeof *y);
     if (!tab || !y) {
@@ -75,7 +75,7 @@ static wl_result upload_table(wl_sht_writer w)
                 wl_cube_texel_dir(n, f, i, j, 0.5, 0.5, d);
                 wl_sh_eval_unit(L, d, y);
                 for (size_t k = 0; k < w->meta.K; k++)
-                    tab[((k / 16) * w->N + t) * 16 + k % 16] = (float)y[k];
+                    tab[((k / WL_SHT_TERM_BLOCK) * w->N + t) * WL_SHT_TERM_BLOCK + k % WL_SHT_TERM_BLOCK] = (float)y[k];
             }
     free(y);
     wl_result r = wl_mem_write(ctx, w->table, 0, floats * sizeof *tab, tab);
@@ -97,7 +97,7 @@ wl_result wl_sht_writer_open(wl_context ctx, const char *path, const wl_sht_meta
     w->ctx = ctx;
     w->meta = *meta;
     w->N = (size_t)6 * meta->n * meta->n;
-    w->blocks = (meta->K + 15) / 16;
+    w->blocks = (meta->K + WL_SHT_TERM_BLOCK - 1) / WL_SHT_TERM_BLOCK;
     w->rows_pad = (meta->chunk_rows + WL_SHT_ROWS - 1) / WL_SHT_ROWS * WL_SHT_ROWS;
     w->path = wl_path_join(path, "");
     w->payload = malloc((size_t)meta->chunk_rows * (3 + meta->K) * sizeof(float));
@@ -105,7 +105,7 @@ wl_result wl_sht_writer_open(wl_context ctx, const char *path, const wl_sht_meta
         wl_sht_writer_abort(w);
         return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     }
-    size_t table_bytes = w->blocks * w->N * 16 * sizeof(float);
+    size_t table_bytes = w->blocks * w->N * WL_SHT_TERM_BLOCK * sizeof(float);
     cl_ulong max_alloc = 0;
     clGetDeviceInfo(ctx->device, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof max_alloc, &max_alloc, NULL);
     if (max_alloc && table_bytes > max_alloc) {
@@ -276,11 +276,11 @@ static wl_result upload(wl_sh_transport s, const wl_sht_view *v)
         return wl_fail(ctx, WL_ERROR_UNSUPPORTED,
                        "%s: its coefficients take %.1f MiB but the device allocates at most %.1f MiB "
                        "per buffer", s->path, (double)cbytes / 1048576.0, (double)max_alloc / 1048576.0);
-    WL_CHECK(wl_mem_alloc(ctx, cbytes + 16 * sizeof(float), &s->coef));
+    WL_CHECK(wl_mem_alloc(ctx, cbytes + WL_SHT_TERM_BLOCK * sizeof(float), &s->coef));
     WL_CHECK(wl_mem_alloc(ctx, (rows ? rows : 1) * 4 * sizeof(float), &s->albedo));
     WL_CHECK(wl_mem_alloc(ctx, (rows ? rows : 1) * 4 * sizeof(float), &s->row_out));
-    WL_CHECK(wl_mem_alloc(ctx, 3 * 16 * s->lblocks * sizeof(float), &s->light));
-    float zero[16] = {0};
+    WL_CHECK(wl_mem_alloc(ctx, 3 * WL_SHT_TERM_BLOCK * s->lblocks * sizeof(float), &s->light));
+    float zero[WL_SHT_TERM_BLOCK] = {0};
     if (cbytes) WL_CHECK(wl_mem_write(ctx, s->coef, 0, cbytes, v->coef));
     WL_CHECK(wl_mem_write(ctx, s->coef, cbytes, sizeof zero, zero));
     float *a4 = malloc((rows ? rows : 1) * 4 * sizeof *a4);
@@ -318,9 +318,9 @@ wl_result wl_sh_transport_load(wl_context ctx, const char *path, wl_sh_transport
         wl_context_retain(ctx);
         s->ctx = ctx;
         s->meta = m;
-        s->lblocks = (m.K + 15) / 16;
+        s->lblocks = (m.K + WL_SHT_TERM_BLOCK - 1) / WL_SHT_TERM_BLOCK;
         s->path = wl_path_join(path, "");
-        s->light_host = malloc(3 * 16 * s->lblocks * sizeof *s->light_host);
+        s->light_host = malloc(3 * WL_SHT_TERM_BLOCK * s->lblocks * sizeof *s->light_host);
         if (!s->path || !s->light_host) r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "%s: out of host memory", path);
     }
     if (r == WL_OK) r = upload(s, &v);
@@ -373,7 +373,7 @@ wl_result wl_relight_sh(wl_transport t, wl_sh_transport s, const float *coeffs_r
                            i, (double)coeffs_rgb[i]);
     double t0 = wl_now(), tp0 = 0, tp1 = 0, resolve_ms = 0;
     /* Planar lighting, zero past K: the product reads whole blocks of 16 terms. */
-    size_t blocks = (K + 15) / 16, P = 16 * blocks;
+    size_t blocks = (K + WL_SHT_TERM_BLOCK - 1) / WL_SHT_TERM_BLOCK, P = WL_SHT_TERM_BLOCK * blocks;
     memset(s->light_host, 0, 3 * P * sizeof *s->light_host);
     for (size_t i = 0; i < K; i++)
         for (int c = 0; c < 3; c++) s->light_host[c * P + i] = coeffs_rgb[3 * i + c];

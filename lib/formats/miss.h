@@ -27,6 +27,11 @@ typedef struct wl_miss_view {
  * no mask bit past S^2. On failure err holds the code and a message for the caller to prefix
  * with the path. */
 wl_result wl_miss_parse(const uint8_t *data, size_t size, wl_miss_view *v, wl_io_error *err);
+/* Maps path and parses it (lib/formats/miss_info.c, in the library target): on success *v points
+ * into *data, which the caller unmaps with wl_file_unmap(*data, *size); on failure the context's
+ * message names the file and nothing stays mapped. */
+wl_result wl_miss_map(wl_context ctx, const char *path, wl_miss_view *v, const uint8_t **data,
+                      size_t *size);
 /* Writes v (masks: width * height u64, host order) to path atomically. */
 wl_result wl_miss_write(const char *path, const wl_miss_view *v, wl_io_error *err);
 

@@ -31,7 +31,7 @@ extern "C" {
  * 4 measured fastest (docs/TRANSPORT.md). */
 #define WL_WLT_DEFAULT_DENSE_DIVISOR 4
 #define WL_WLT_MAX_DENSE_DIVISOR 256
-#define WL_WLT_SLAB_ROWS 16 /* slabs are padded to a multiple of 16 rows (one float16 chunk) */
+/* WL_WLT_SLAB_ROWS (slabs padded to a multiple of 16 rows, one float16 chunk): kernels/wl_contract.h. */
 #include "wl_contract.h" /* WL_WLT_DENSE_FLAG: in a column's descriptor word */
 enum {
     WL_WLT_SEC_ROWS = 0,   /* rows x {u32 pixel, f32 albedo[3], f32 coverage, f32 scale} */

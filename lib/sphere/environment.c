@@ -261,12 +261,10 @@ wl_result wl_background_from_misses(wl_environment env, const char *miss_path, u
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_background_from_misses: NULL argument");
     const uint8_t *b;
     size_t size;
-    WL_CHECK(wl_file_map(ctx, miss_path, &b, &size));
     wl_miss_view mv;
-    wl_io_error e;
-    wl_result r = wl_miss_parse(b, size, &mv, &e);
-    if (r != WL_OK) r = wl_fail(ctx, r, "%s: %s", miss_path, e.message);
-    else if (mv.width != width || mv.height != height)
+    WL_CHECK(wl_miss_map(ctx, miss_path, &mv, &b, &size));
+    wl_result r = WL_OK;
+    if (mv.width != width || mv.height != height)
         r = wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s is for %ux%u pixels, not %ux%u", miss_path,
                     mv.width, mv.height, width, height);
     if (r != WL_OK) {

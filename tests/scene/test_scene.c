@@ -1,5 +1,5 @@
-/* Scene loading (lib/scene/scene.c, lib/scene/mesh.c): tests/scenes/full.xml parsed end to end, transforms,
- * $name substitution and defines, camera rays against Mitsuba's perspective model, sphere
+/* Scene loading (lib/scene/: scene.c, xml.c, properties.c, plugins.c, xform.c, mesh.c):
+ * tests/scenes/full.xml parsed end to end, transforms, $name substitution and defines, camera rays against Mitsuba's perspective model, sphere
  * tessellation bounds, mesh normal rules, and each error case naming its file, element and line. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>

@@ -243,23 +243,18 @@ static wl_result check_sibling(wl_context ctx, const char *path, const wl_sht_me
     wl_wlt_view v;
     wl_io_error e;
     wl_result r = WL_OK;
-    FILE *probe = fopen(wlt, "rb"); /* no .wlt beside it: nothing to compare */
-    if (probe) {
-        fclose(probe);
-        if (wl_file_map(ctx, wlt, &d, &size) == WL_OK) {
-            wl_clear_error(ctx);
-            int ok = wl_wlt_peek(d, size, &v, &e) == WL_OK;
-            wl_file_unmap(d, size);
-            if (ok && !(v.rows == m->rows && v.meta.job_hash == m->job_hash && v.meta.n == m->n))
-                r = wl_fail(ctx, WL_ERROR_BAD_DATA,
-                            "%s does not belong to %s: it was projected from job %016llx (%llu rows, "
-                            "cube %u), %s is job %016llx (%llu rows, cube %u); precompute again with "
-                            "--sh", path, wlt, (unsigned long long)m->job_hash,
-                            (unsigned long long)m->rows, m->n, wlt, (unsigned long long)v.meta.job_hash,
-                            (unsigned long long)v.rows, v.meta.n);
-        } else {
-            wl_clear_error(ctx);
-        }
+    if (wl_file_map(ctx, wlt, &d, &size) != WL_OK) {
+        wl_clear_error(ctx); /* no .wlt beside it (or none readable): nothing to compare */
+    } else {
+        int ok = wl_wlt_peek(d, size, &v, &e) == WL_OK;
+        wl_file_unmap(d, size);
+        if (ok && !(v.rows == m->rows && v.meta.job_hash == m->job_hash && v.meta.n == m->n))
+            r = wl_fail(ctx, WL_ERROR_BAD_DATA,
+                        "%s does not belong to %s: it was projected from job %016llx (%llu rows, "
+                        "cube %u), %s is job %016llx (%llu rows, cube %u); precompute again with "
+                        "--sh", path, wlt, (unsigned long long)m->job_hash,
+                        (unsigned long long)m->rows, m->n, wlt, (unsigned long long)v.meta.job_hash,
+                        (unsigned long long)v.rows, v.meta.n);
     }
     free(wlt);
     return r;

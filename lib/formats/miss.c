@@ -9,8 +9,9 @@
 #include "io/bytes.h"
 
 enum { S_META, S_MASK, S_COUNT };
+#define ALIGN 64u
 static const wl_container_spec SPEC = {
-    .magic = WL_MISS_MAGIC, .version = WL_MISS_VERSION, .align = 8,
+    .magic = WL_MISS_MAGIC, .version = WL_MISS_VERSION, .align = ALIGN,
     .what = "a wavelight .miss file", .old_magic = NULL, .hint = "precompute the scene again", .sections = S_COUNT};
 
 /* META: u32 width, height, S, zero; u64 job hash; f64 camera to_world[16], fov_x, near, far,
@@ -80,7 +81,7 @@ wl_result wl_miss_write(const char *path, const wl_miss_view *v, wl_io_error *er
     wl_putd(m, M_CAMERA + 152, c->principal_offset[0]);
     wl_putd(m, M_CAMERA + 160, c->principal_offset[1]);
     wl_container_writer *w;
-    wl_result r = wl_container_create(path, WL_MISS_MAGIC, WL_MISS_VERSION, 64, decl, S_COUNT, &w, err);
+    wl_result r = wl_container_create(path, WL_MISS_MAGIC, WL_MISS_VERSION, ALIGN, decl, S_COUNT, &w, err);
     if (r != WL_OK) return r;
     wl_container_put(w, S_META, m, sizeof m);
     wl_container_put(w, S_MASK, v->masks, (size_t)(8 * pixels));

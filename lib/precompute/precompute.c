@@ -664,7 +664,7 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
     wl_output *outs = calloc(wl_transport_output_count, sizeof *outs);
     unsigned nout = 0;
     if (r == WL_OK && !outs) r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
-    uint64_t start = jb.total_rows;
+    uint64_t start = WL_OUTPUT_NO_ROWS;
     for (unsigned k = 0; r == WL_OK && k < wl_transport_output_count; k++) {
         const wl_output_ops *ops = wl_transport_outputs[k];
         if (!ops->wanted(&oj)) continue;
@@ -674,7 +674,7 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
         if (r == WL_OK && out->rows_done != WL_OUTPUT_NO_ROWS && out->rows_done < start)
             start = out->rows_done;
     }
-    if (!out_path) start = 0;
+    if (start == WL_OUTPUT_NO_ROWS) start = 0; /* no output holds rows: trace them all */
     st.rows_resumed = nout && outs[0].rows_done != WL_OUTPUT_NO_ROWS ? outs[0].rows_done : 0;
     if (r == WL_OK && o.progress && o.progress(o.progress_user, start, jb.total_rows))
         r = wl_fail(ctx, WL_ERROR_CANCELLED, "precompute stopped by the progress callback");

@@ -52,6 +52,8 @@ int cli_context(const char *device, wl_context *out);
 void cli_print_device(FILE *out, const wl_device_desc *dev);
 /* Prints the warnings a loaded environment's report carries (negatives clamped, NaN/Inf replaced). */
 void cli_env_warnings(const char *path, const wl_env_report *rep);
+/* One line saying how the report's image was brought into linear Rec. 709 / D65 ("colour: ..."). */
+void cli_env_color(FILE *out, const wl_env_report *rep);
 
 /* A progress bar with rate and ETA on stderr, drawn only when stderr is a terminal, for the
  * library's wl_progress_fn. Init also makes SIGINT and SIGTERM stop the run at the next callback

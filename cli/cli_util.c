@@ -121,6 +121,26 @@ void cli_env_warnings(const char *path, const wl_env_report *rep)
         fprintf(stderr, "relight: warning: %s: replaced %zu NaN/Inf values (--clamp)\n", path, rep->nonfinite_clamped);
 }
 
+void cli_env_color(FILE *out, const wl_env_report *rep)
+{
+    const char *transfer = rep->transfer == WL_TRANSFER_SRGB ? "sRGB transfer decoded" : "linear";
+    const float *c = rep->chromaticities;
+    if (rep->has_chromaticities)
+        fprintf(out, "colour: %s, chromaticities red %.4f %.4f, green %.4f %.4f, blue %.4f %.4f, "
+                "white %.4f %.4f", transfer, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]);
+    else
+        fprintf(out, "colour: %s, no chromaticities", transfer);
+    if (rep->color_conversion == WL_COLOR_NONE) {
+        fprintf(out, " -> working space (Rec. 709 / D65) as stored\n");
+        return;
+    }
+    const double *m = rep->color_matrix;
+    fprintf(out, " -> Rec. 709 / D65 by %s, matrix [%.6f %.6f %.6f; %.6f %.6f %.6f; %.6f %.6f %.6f]\n",
+            rep->color_conversion == WL_COLOR_XYZ ? "Mitsuba's XYZ to sRGB"
+                                                   : "XYZ, no white-point adaptation (as Mitsuba 3)",
+            m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]);
+}
+
 static volatile sig_atomic_t interrupted = 0;
 
 static void on_signal(int sig)

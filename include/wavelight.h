@@ -141,20 +141,42 @@ typedef struct wl_env_options {
 
 #define WL_ENV_OPTIONS_DEFAULT {sizeof(wl_env_options), 0}
 
+/* How an image's pixels were brought into the working space, linear Rec. 709 primaries with a
+ * D65 white (Mitsuba 3's RGB variants; docs/CONVENTIONS.md, "Colour"). */
+enum {
+    WL_TRANSFER_LINEAR = 0, /* float files, and integer ones OIIO calls linear: taken as stored */
+    WL_TRANSFER_SRGB = 1    /* 8/16-bit files: decoded with the sRGB EOTF */
+};
+enum {
+    WL_COLOR_NONE = 0,      /* no chromaticities, or Rec. 709 / D65 ones: pixels unchanged */
+    WL_COLOR_PRIMARIES = 1, /* an EXR's chromaticities: rgb = color_matrix . file rgb (Mitsuba's
+                               conversion through XYZ, no white-point adaptation) */
+    WL_COLOR_XYZ = 2        /* chromaticities of CIE XYZ itself: Mitsuba's XYZ -> sRGB matrix */
+};
+
 typedef struct wl_env_report {
+    size_t size;                  /* sizeof(wl_env_report), set by the caller (or NULL report) */
     unsigned width, height;       /* the source image */
     unsigned channels;            /* channels in the file */
-    size_t negative_clamped;      /* pixel channels < 0 set to 0 */
+    size_t negative_clamped;      /* pixel channels < 0 set to 0 (after the colour conversion) */
     size_t nonfinite_clamped;     /* NaN/Inf pixel channels replaced (only with clamp) */
     double max_value;             /* largest finite value after clamping */
+    unsigned transfer;            /* WL_TRANSFER_* */
+    unsigned color_conversion;    /* WL_COLOR_* */
+    int has_chromaticities;       /* the file carries chromaticities (EXR): */
+    float chromaticities[8];      /*   red x y, green x y, blue x y, white x y as stored */
+    double color_matrix[9];       /* row-major 3x3 applied to the file's RGB; identity if none */
 } wl_env_report;
+
+#define WL_ENV_REPORT_DEFAULT {sizeof(wl_env_report), 0, 0, 0, 0, 0, 0.0, 0, 0, 0, {0}, {0}}
 
 /* Filters an RGB lat-long image (width = 2 * height, rows top to bottom) into an n x n cubemap:
  * each texel holds the mean radiance over its solid angle of the image as Mitsuba interpolates it. */
 WL_API wl_result wl_cubemap_from_latlong(wl_context ctx, const float *rgb, unsigned width,
                                          unsigned height, unsigned n, wl_cubemap *out);
-/* Reads .exr/.hdr (linear) or .png/.jpg (sRGB-decoded) through OpenImageIO, then filters as above.
- * report may be NULL. */
+/* Reads .exr/.hdr (linear) or .png/.jpg (sRGB-decoded) through OpenImageIO, converts an EXR with
+ * chromaticities into linear Rec. 709 / D65 as Mitsuba 3 does, then filters as above. report may
+ * be NULL; else its size must be set (WL_ENV_REPORT_DEFAULT). */
 WL_API wl_result wl_cubemap_load_latlong(wl_context ctx, const char *path, unsigned n,
                                          const wl_env_options *opts, wl_cubemap *out,
                                          wl_env_report *report);
@@ -165,8 +187,8 @@ WL_API wl_result wl_cubemap_to_latlong(wl_cubemap cube, unsigned width, float *r
 WL_API wl_result wl_image_write(wl_context ctx, const char *path, const float *rgb,
                                 unsigned width, unsigned height, float exposure);
 WL_API wl_result wl_cubemap_save_latlong(wl_cubemap cube, const char *path, unsigned width);
-/* Reads any image as linear RGB (formats and channels as wl_cubemap_load_latlong, no 2:1 rule,
- * no NaN or negative checks): *rgb_out, width x height x 3 floats, is freed with wl_image_free. */
+/* Reads any image as linear RGB (formats, channels and colour conversion as
+ * wl_cubemap_load_latlong, no 2:1 rule, no NaN or negative checks): *rgb_out, width x height x 3 floats, is freed with wl_image_free. */
 WL_API wl_result wl_image_read(wl_context ctx, const char *path, float **rgb_out, unsigned *width,
                                unsigned *height);
 WL_API void wl_image_free(float *rgb); /* NULL ok */
@@ -596,8 +618,9 @@ typedef struct wl_miss_info {
 } wl_miss_info;
 WL_API wl_result wl_miss_info_read(wl_context ctx, const char *path, wl_miss_info *out);
 
-/* Reads a lat-long image (see wl_cubemap_load_latlong; NaN/Inf refused, negatives clamped).
- * to_world: row-major 4x4 whose rotation part is used (NULL: identity). */
+/* Reads a lat-long image (see wl_cubemap_load_latlong: the same colour conversion; NaN/Inf
+ * refused, negatives clamped). to_world: row-major 4x4 whose rotation part is used (NULL:
+ * identity). */
 WL_API wl_result wl_environment_load(wl_context ctx, const char *path, double scale,
                                      const double to_world[16], wl_environment *out);
 WL_API wl_result wl_environment_constant(wl_context ctx, const double rgb[3], wl_environment *out);

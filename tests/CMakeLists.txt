@@ -82,6 +82,7 @@ include(wlt.cmake)
 include(baselines.cmake)
 include(precompute.cmake)
 include(e2e.cmake)
+include(color.cmake) # after e2e.cmake: it needs _wl_mitsuba and wl_add_e2e_test
 include(vertex.cmake)
 include(report.cmake)
 include(stability.cmake)

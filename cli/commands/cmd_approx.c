@@ -94,7 +94,7 @@ int cmd_approx(int argc, char **argv)
     wl_sparse_light sparse = {0};
     wl_env_options opts = WL_ENV_OPTIONS_DEFAULT;
     opts.clamp = clamp;
-    wl_env_report rep;
+    wl_env_report rep = WL_ENV_REPORT_DEFAULT;
     wl_result r = wl_cubemap_load_latlong(ctx, env, (unsigned)n, &opts, &cube, &rep);
     if (r != WL_OK) {
         cli_fail(ctx, r, "loading the environment");

@@ -24,7 +24,8 @@ int cmd_env(int argc, char **argv)
                    "Filters IN (lat-long, 2:1, Mitsuba's envmap convention) into an N x N cubemap\n"
                    "(N a power of two up to %d) and writes it as a W x W/2 lat-long image (default\n"
                    "W = 4N, one lat-long pixel per cube texel at the equator). --clamp replaces\n"
-                   "NaN/Inf pixels instead of failing.\n",
+                   "NaN/Inf pixels instead of failing. An EXR's chromaticities are converted into\n"
+                   "linear Rec. 709 / D65 as Mitsuba 3 converts them; the last line says how.\n",
                    USAGE, WL_CUBE_MAX);
             return CLI_OK;
         } else if (!strcmp(arg, "--cube") && has_value) {
@@ -50,7 +51,7 @@ int cmd_env(int argc, char **argv)
     if (cli_context(device, &ctx) != CLI_OK) return CLI_FAIL;
     wl_env_options opts = WL_ENV_OPTIONS_DEFAULT;
     opts.clamp = clamp;
-    wl_env_report rep;
+    wl_env_report rep = WL_ENV_REPORT_DEFAULT;
     wl_cubemap cube = NULL;
     wl_result r = wl_cubemap_load_latlong(ctx, in, (unsigned)n, &opts, &cube, &rep);
     if (r != WL_OK) {
@@ -68,6 +69,7 @@ int cmd_env(int argc, char **argv)
     }
     printf("%s: %ux%u, %u channels, max %.6g -> cube 6x%llux%llu -> %s (%llux%llu)\n", in,
            rep.width, rep.height, rep.channels, rep.max_value, n, n, out, width, width / 2);
+    cli_env_color(stdout, &rep);
     wl_cubemap_release(cube);
     wl_context_release(ctx);
     return CLI_OK;

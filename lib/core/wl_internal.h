@@ -176,9 +176,21 @@ void wl_latlong_eval(const float *rgb, unsigned w, unsigned h, double u, double 
 /* Validates a cube size: a power of two in [1, WL_CUBE_MAX]. */
 wl_result wl_check_cube_size(wl_context ctx, unsigned n);
 
-/* Internal image I/O (lib/formats/image_io.cpp, through OpenImageIO). *rgb is malloc'ed, 3 channels. */
+/* Internal image I/O (lib/formats/image_io.cpp, through OpenImageIO). *rgb is malloc'ed, 3 channels,
+ * in the working space (linear Rec. 709 / D65). */
 wl_result wl_image_read_rgb(wl_context ctx, const char *path, float **rgb, unsigned *width,
                             unsigned *height, unsigned *channels);
+/* What wl_image_read_color did to the file's pixels (the colour fields of wl_env_report). */
+typedef struct wl_image_color {
+    unsigned transfer;         /* WL_TRANSFER_* */
+    unsigned conversion;       /* WL_COLOR_* */
+    int has_chromaticities;
+    float chromaticities[8];
+    double matrix[9];          /* row-major; identity when conversion is WL_COLOR_NONE */
+} wl_image_color;
+/* wl_image_read_rgb that also says which conversion it applied (color may be NULL). */
+wl_result wl_image_read_color(wl_context ctx, const char *path, float **rgb, unsigned *width,
+                              unsigned *height, unsigned *channels, wl_image_color *color);
 
 /* Monotonic clock in seconds. */
 double wl_now(void);

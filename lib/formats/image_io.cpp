@@ -58,10 +58,95 @@ bool is_linear_name(const std::string &cs)
            l == "lin_rec709";
 }
 
+// ---- Colour: an OpenEXR file's chromaticities into linear Rec. 709 / D65 ----------------------
+// As Mitsuba 3 reads an EXR (src/core/bitmap.cpp, Bitmap::read_exr, v3.9.1): chromaticities
+// within 1e-6 (sum of squared xy differences, in float) of Rec. 709 / D65 leave the pixels
+// alone; those of CIE XYZ mark the image as XYZ, which Bitmap::convert turns into RGB with a
+// fixed matrix; any others go through Imf::RGBtoXYZ(file, 1) * Imf::XYZtoRGB(Rec. 709, 1), a
+// change of primaries through XYZ with no white-point adaptation, and the result is stored back
+// in the file's pixel type. docs/CONVENTIONS.md, "Colour".
+
+const float REC709_D65[8] = {0.6400f, 0.3300f, 0.3000f, 0.6000f, 0.1500f, 0.0600f, 0.3127f, 0.3290f};
+const float CIE_XYZ[8] = {1.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, 1.0f / 3.0f, 1.0f / 3.0f};
+// Mitsuba's Bitmap::convert from XYZ to RGB (its blend weights, row-major).
+const double XYZ_TO_REC709[9] = {3.240479, -1.537150, -0.498535, -0.969256, 1.875991,
+                                 0.041556, 0.055648, -0.204043, 1.057311};
+
+bool chroma_equal(const float *a, const float *b)
+{
+    float sum = 0.0f;
+    for (int k = 0; k < 8; k += 2) {
+        float dx = a[k] - b[k], dy = a[k + 1] - b[k + 1];
+        sum += dx * dx + dy * dy;
+    }
+    return sum < 1e-6f;
+}
+
+bool invert3(const double m[9], double inv[9])
+{
+    double c00 = m[4] * m[8] - m[5] * m[7], c01 = m[5] * m[6] - m[3] * m[8],
+           c02 = m[3] * m[7] - m[4] * m[6];
+    double det = m[0] * c00 + m[1] * c01 + m[2] * c02;
+    if (!(std::fabs(det) > 1e-12) || !std::isfinite(det)) return false;
+    double d = 1.0 / det;
+    inv[0] = c00 * d;
+    inv[1] = (m[2] * m[7] - m[1] * m[8]) * d;
+    inv[2] = (m[1] * m[5] - m[2] * m[4]) * d;
+    inv[3] = c01 * d;
+    inv[4] = (m[0] * m[8] - m[2] * m[6]) * d;
+    inv[5] = (m[2] * m[3] - m[0] * m[5]) * d;
+    inv[6] = c02 * d;
+    inv[7] = (m[1] * m[6] - m[0] * m[7]) * d;
+    inv[8] = (m[0] * m[4] - m[1] * m[3]) * d;
+    return true;
+}
+
+// RGB -> XYZ of chromaticities c (column vectors, XYZ = N rgb), white (1, 1, 1) -> Y = 1: each
+// primary's xyz scaled so that the three sum to the white point, as Imf::RGBtoXYZ.
+bool rgb_to_xyz(const float *c, double n[9])
+{
+    double wx = c[6], wy = c[7];
+    if (!(wy > 0) || !std::isfinite(wx)) return false;
+    double white[3] = {wx / wy, 1.0, (1.0 - wx - wy) / wy}, p[9], pinv[9];
+    for (int i = 0; i < 3; i++) {
+        double x = c[2 * i], y = c[2 * i + 1];
+        p[0 * 3 + i] = x;
+        p[1 * 3 + i] = y;
+        p[2 * 3 + i] = 1.0 - x - y;
+    }
+    if (!invert3(p, pinv)) return false;
+    for (int i = 0; i < 3; i++) {
+        double s = pinv[3 * i] * white[0] + pinv[3 * i + 1] * white[1] + pinv[3 * i + 2] * white[2];
+        for (int r = 0; r < 3; r++) n[3 * r + i] = p[3 * r + i] * s;
+    }
+    for (int k = 0; k < 9; k++)
+        if (!std::isfinite(n[k])) return false;
+    return true;
+}
+
+// The matrix for a file's chromaticities; false when they are degenerate (no inverse).
+bool chroma_matrix(const float *c, double m[9])
+{
+    double src[9], dst[9], dst_inv[9];
+    if (!rgb_to_xyz(c, src) || !rgb_to_xyz(REC709_D65, dst) || !invert3(dst, dst_inv)) return false;
+    for (int r = 0; r < 3; r++)
+        for (int k = 0; k < 3; k++)
+            m[3 * r + k] = dst_inv[3 * r] * src[k] + dst_inv[3 * r + 1] * src[3 + k] +
+                           dst_inv[3 * r + 2] * src[6 + k];
+    return true;
+}
+
 } // namespace
 
 extern "C" wl_result wl_image_read_rgb(wl_context ctx, const char *path, float **rgb,
                                        unsigned *width, unsigned *height, unsigned *channels)
+{
+    return wl_image_read_color(ctx, path, rgb, width, height, channels, nullptr);
+}
+
+extern "C" wl_result wl_image_read_color(wl_context ctx, const char *path, float **rgb,
+                                         unsigned *width, unsigned *height, unsigned *channels,
+                                         wl_image_color *color)
 {
     if (!path || !rgb || !width || !height || !channels)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_image_read_rgb: NULL argument");
@@ -101,6 +186,38 @@ extern "C" wl_result wl_image_read_rgb(wl_context ctx, const char *path, float *
                        "side, %u pixels in all)", path, w, h, (unsigned)WL_IMAGE_MAX_SIDE,
                        (unsigned)WL_IMAGE_MAX_PIXELS);
     }
+    // Chromaticities: OpenEXR's attribute, which OIIO passes on as float[8]; only OpenEXR files
+    // are read for it, and only RGB(A) pixels converted, as Mitsuba does.
+    wl_image_color col;
+    std::memset(&col, 0, sizeof col);
+    for (int k = 0; k < 9; k++) col.matrix[k] = k % 4 == 0;
+    const OIIO::ParamValue *chroma = spec.find_attribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8));
+    bool exr = std::strcmp(in->format_name(), "openexr") == 0;
+    if (exr && chroma) {
+        col.has_chromaticities = 1;
+        std::memcpy(col.chromaticities, chroma->data(), sizeof col.chromaticities);
+        if (nch >= 3 && !chroma_equal(col.chromaticities, REC709_D65)) {
+            if (chroma_equal(col.chromaticities, CIE_XYZ)) {
+                col.conversion = WL_COLOR_XYZ;
+                std::memcpy(col.matrix, XYZ_TO_REC709, sizeof col.matrix);
+            } else if (chroma_matrix(col.chromaticities, col.matrix)) {
+                col.conversion = WL_COLOR_PRIMARIES;
+            } else {
+                in->close();
+                collect_errors(in->geterror());
+                const float *c = col.chromaticities;
+                return wl_fail(ctx, WL_ERROR_BAD_DATA,
+                               "%s: its chromaticities (red %g %g, green %g %g, blue %g %g, white "
+                               "%g %g) define no RGB space (collinear primaries or white y = 0)",
+                               path, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]);
+            }
+        }
+    }
+    // Mitsuba stores pixels it converts while reading back in the file's type (half files are
+    // rounded to half); an XYZ image is converted later, by the envmap's Bitmap::convert to float.
+    bool half_pixels = col.conversion == WL_COLOR_PRIMARIES &&
+                       spec.channelformat(0) == OIIO::TypeDesc::HALF;
+
     std::vector<float> buf;
     try {
         buf.resize(w * h * (size_t)nch);
@@ -123,6 +240,8 @@ extern "C" wl_result wl_image_read_rgb(wl_context ctx, const char *path, float *
     bool integer = spec.format.is_floating_point() == false;
     bool decode = integer ? !is_linear_name(cs) : (cs == "sRGB");
 
+    col.transfer = decode ? WL_TRANSFER_SRGB : WL_TRANSFER_LINEAR;
+
     float *out = (float *)std::malloc(w * h * 3 * sizeof(float));
     if (!out) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory reading %s", path);
     for (size_t p = 0; p < w * h; p++) {
@@ -132,6 +251,18 @@ extern "C" wl_result wl_image_read_rgb(wl_context ctx, const char *path, float *
             out[p * 3 + c] = decode ? (float)srgb_to_linear(x) : x;
         }
     }
+    if (col.conversion != WL_COLOR_NONE) {
+        const double *m = col.matrix;
+        for (size_t p = 0; p < w * h; p++) {
+            float *px = out + p * 3;
+            double r = px[0], g = px[1], b = px[2];
+            for (int c = 0; c < 3; c++) {
+                float y = (float)(m[3 * c] * r + m[3 * c + 1] * g + m[3 * c + 2] * b);
+                px[c] = half_pixels ? wl_half_to_float(wl_half_from_float(y)) : y;
+            }
+        }
+    }
+    if (color) *color = col;
     *rgb = out;
     *width = (unsigned)w;
     *height = (unsigned)h;

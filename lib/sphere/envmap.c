@@ -278,12 +278,22 @@ wl_result wl_cubemap_load_latlong(wl_context ctx, const char *path, unsigned n,
     WL_CHECK(wl_options_copy(ctx, "wl_cubemap_load_latlong: opts", "wl_env_options", &o, sizeof o,
                              sizeof o, opts));
     int clamp = o.clamp != 0;
+    if (report)
+        WL_CHECK(wl_options_check(ctx, "wl_cubemap_load_latlong: report", "wl_env_report", report,
+                                  sizeof(wl_env_report), sizeof(wl_env_report)));
     WL_CHECK(wl_check_cube_size(ctx, n));
 
     wl_env_report rep;
     memset(&rep, 0, sizeof rep);
+    rep.size = sizeof rep;
     float *rgb = NULL;
-    WL_CHECK(wl_image_read_rgb(ctx, path, &rgb, &rep.width, &rep.height, &rep.channels));
+    wl_image_color color;
+    WL_CHECK(wl_image_read_color(ctx, path, &rgb, &rep.width, &rep.height, &rep.channels, &color));
+    rep.transfer = color.transfer;
+    rep.color_conversion = color.conversion;
+    rep.has_chromaticities = color.has_chromaticities;
+    memcpy(rep.chromaticities, color.chromaticities, sizeof rep.chromaticities);
+    memcpy(rep.color_matrix, color.matrix, sizeof rep.color_matrix);
     wl_result r = check_latlong_shape(ctx, WL_ERROR_BAD_DATA, path, rep.width, rep.height);
     if (r != WL_OK) {
         free(rgb);
@@ -324,6 +334,6 @@ wl_result wl_cubemap_load_latlong(wl_context ctx, const char *path, unsigned n,
 
     r = wl_cubemap_from_latlong(ctx, rgb, rep.width, rep.height, n, out);
     free(rgb);
-    if (r == WL_OK && report) *report = rep;
+    if (r == WL_OK && report) wl_options_store(report, &rep);
     return r;
 }

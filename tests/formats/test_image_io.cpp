@@ -56,8 +56,9 @@ static void test_exr_round_trip(wl_context ctx)
     std::string p = path("round.exr");
     CHECK_OK(ctx, wl_image_write(ctx, p.c_str(), img.data(), w, h, 0.0f));
     wl_cubemap loaded, direct;
-    wl_env_report rep;
+    wl_env_report rep = WL_ENV_REPORT_DEFAULT;
     std::memset(&rep, 0xff, sizeof rep);
+    rep.size = sizeof rep;
     wl_env_options opts = WL_ENV_OPTIONS_DEFAULT;
     CHECK_OK(ctx, wl_cubemap_load_latlong(ctx, p.c_str(), n, &opts, &loaded, &rep));
     CHECK_OK(ctx, wl_cubemap_from_latlong(ctx, img.data(), w, h, n, &direct));
@@ -67,6 +68,16 @@ static void test_exr_round_trip(wl_context ctx)
     CHECK(rep.width == w && rep.height == h && rep.channels == 3);
     CHECK(rep.negative_clamped == 0 && rep.nonfinite_clamped == 0);
     CHECK(rep.max_value == maxv);
+    // No chromaticities: linear, unconverted, the identity reported.
+    CHECK(rep.transfer == WL_TRANSFER_LINEAR && rep.color_conversion == WL_COLOR_NONE);
+    CHECK(rep.has_chromaticities == 0);
+    for (int k = 0; k < 9; k++) CHECK(rep.color_matrix[k] == (k % 4 == 0 ? 1.0 : 0.0));
+    // The report follows the size rule: an unset size is refused, naming the struct.
+    wl_env_report unset;
+    std::memset(&unset, 0, sizeof unset);
+    wl_cubemap none = nullptr;
+    CHECK_ERR(ctx, wl_cubemap_load_latlong(ctx, p.c_str(), n, &opts, &none, &unset), WL_ERROR_INVALID_ARGUMENT);
+    CHECK(none == nullptr && contains(wl_last_error_message(ctx), "wl_env_report"));
     // The cube written back as lat-long reads back as the same cube at the cube's resolution.
     std::string q = path("cube.exr");
     CHECK_OK(ctx, wl_cubemap_save_latlong(loaded, q.c_str(), 4 * n));
@@ -111,11 +122,11 @@ static void test_png_round_trip(wl_context ctx)
     std::string p = path("tone.png");
     CHECK_OK(ctx, wl_image_write(ctx, p.c_str(), img.data(), w, h, -1.0f));
     wl_cubemap loaded, want;
-    wl_env_report rep;
+    wl_env_report rep = WL_ENV_REPORT_DEFAULT;
     CHECK_OK(ctx, wl_cubemap_load_latlong(ctx, p.c_str(), n, NULL, &loaded, &rep));
     CHECK_OK(ctx, wl_cubemap_from_latlong(ctx, expect.data(), w, h, n, &want));
     CHECK(cubes_equal(loaded, want, 1e-6));
-    CHECK(rep.channels == 3);
+    CHECK(rep.channels == 3 && rep.transfer == WL_TRANSFER_SRGB && rep.color_conversion == WL_COLOR_NONE);
     wl_cubemap_release(loaded);
     wl_cubemap_release(want);
     std::string j = path("tone.jpg");
@@ -144,7 +155,7 @@ static void test_channels(wl_context ctx)
     write_oiio(path("rgba.exr"), w, h, 4, rgba);
     write_oiio(path("five.exr"), w, h, 5, std::vector<float>((size_t)w * h * 5, 1.0f));
     wl_cubemap a, b;
-    wl_env_report rep;
+    wl_env_report rep = WL_ENV_REPORT_DEFAULT;
     CHECK_OK(ctx, wl_cubemap_from_latlong(ctx, grey3.data(), w, h, 2, &b));
     CHECK_OK(ctx, wl_cubemap_load_latlong(ctx, path("grey.exr").c_str(), 2, NULL, &a, &rep));
     CHECK(rep.channels == 1 && cubes_equal(a, b, 0));
@@ -208,7 +219,7 @@ static void test_refusals(wl_context ctx)
     CHECK(contains(msg, nanp) && contains(msg, "4 pixel values") && contains(msg, "(x 3, y 1)"));
     wl_env_options opts = WL_ENV_OPTIONS_DEFAULT;
     opts.clamp = 1;
-    wl_env_report rep;
+    wl_env_report rep = WL_ENV_REPORT_DEFAULT;
     wl_cubemap want;
     CHECK_OK(ctx, wl_cubemap_load_latlong(ctx, nanp.c_str(), 4, &opts, &c, &rep));
     CHECK_OK(ctx, wl_cubemap_from_latlong(ctx, clean.data(), w, h, 4, &want));
@@ -248,7 +259,7 @@ static void test_writes(wl_context ctx)
     CHECK_OK(ctx, wl_image_write(ctx, p.c_str(), img.data(), 8, 4, 0.0f));
     std::vector<float> big = random_image(64, 32, 9, 1.0f);
     CHECK_OK(ctx, wl_image_write(ctx, p.c_str(), big.data(), 64, 32, 0.0f));
-    wl_env_report rep;
+    wl_env_report rep = WL_ENV_REPORT_DEFAULT;
     wl_cubemap c;
     CHECK_OK(ctx, wl_cubemap_load_latlong(ctx, p.c_str(), 1, NULL, &c, &rep));
     CHECK(rep.width == 64);

@@ -13,6 +13,14 @@ target_link_libraries(test_color PRIVATE PkgConfig::OIIO)
 set_tests_properties(test_color PROPERTIES FIXTURES_SETUP color_inputs)
 add_test(NAME real_color_city COMMAND test_color --city ${PROJECT_SOURCE_DIR}/data/hdri/city.exr)
 set_tests_properties(real_color_city PROPERTIES LABELS "real;color" ENVIRONMENT "${WL_TEST_ENV}")
+# relight env says what it did: the AP0 file's tag and matrix, and an untagged file as stored.
+wl_add_cli_test(cli_env_color LABELS cubemap color
+  COMMAND env ${_wl_color_dir}/ap0.exr --cube 4 -o out.exr
+  EXPECT_OUT "colour: linear, chromaticities red 0.7347 0.2653, green 0.0000 1.0000, blue 0.0001 -0.0770, white 0.3217 0.3377 -> Rec. 709 / D65 by XYZ, no white-point adaptation \\(as Mitsuba 3\\), matrix \\[2.558386 -1.119470 -0.391812; -0.277986 1.366016 -0.093487; -0.017171 -0.148529 1.081018\\]")
+wl_add_cli_test(cli_env_color_none LABELS cubemap color
+  COMMAND env ${_wl_color_dir}/untagged.exr --cube 4 -o out.exr
+  EXPECT_OUT "colour: linear, no chromaticities -> working space \\(Rec. 709 / D65\\) as stored")
+set_tests_properties(cli_env_color cli_env_color_none PROPERTIES FIXTURES_REQUIRED color_inputs)
 if(_wl_mitsuba)
   add_test(NAME mitsuba_color_read
     COMMAND ${WL_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mitsuba/color.py ${_wl_color_dir})

@@ -167,6 +167,17 @@ static void test_struct_sizes(void)
     ebig.s.size = sizeof ebig;
     CHECK(refused(ctx, wl_cubemap_load_latlong(ctx, path, 4, &ebig.s, &cube, NULL),
                   "wl_env_options", "newer"));
+    /* Its report (an output): the first version is the one with the colour fields. */
+    wl_env_report er = WL_ENV_REPORT_DEFAULT;
+    CHECK_ERR(ctx, wl_cubemap_load_latlong(ctx, path, 4, NULL, &cube, &er), WL_ERROR_IO);
+    er.size = sizeof er - 1;
+    CHECK(refused(ctx, wl_cubemap_load_latlong(ctx, path, 4, NULL, &cube, &er), "wl_env_report",
+                  "first"));
+    WL_BIGGER(wl_env_report) erbig;
+    memset(&erbig, 0, sizeof erbig);
+    erbig.s.size = sizeof erbig;
+    CHECK(refused(ctx, wl_cubemap_load_latlong(ctx, path, 4, NULL, &cube, &erbig.s),
+                  "wl_env_report", "newer"));
 
     /* wl_scene_load, wl_scene_get_info. */
     snprintf(path, sizeof path, "%s/plane.xml", e2e);

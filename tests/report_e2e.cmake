@@ -1,9 +1,10 @@
 # relight report / bench end to end on tests/e2e/sphere_cube.xml at 16x16 pixels, cube 8 (384
 # wavelet terms), with an SH transport of 25 terms, lit by the e2e_data fixture's sun.exr and
 # forest.exr. CASE:
-#   report        the whole report: every file there, no DIR.partial or .npy left, each CSV with
-#                 the header, every (method, terms) row and a reference error, report.md naming
-#                 every method, the Pareto front, the headline and the machine.
+#   report        the whole report: every file there (headline.csv too), no DIR.partial or .npy
+#                 left, each CSV with the header, every (method, terms) row and a reference error,
+#                 report.md naming every method, the Pareto front, the headline (with the terms
+#                 to reach 5% and 1%) and the machine.
 #   refusals      a scene whose film is not the transport's; Python that cannot run (no report, the
 #                 CSVs kept in DIR.partial); --select sh without T.wlt.sh; -o on a foreign folder.
 #   bench_linear  bench --select linear at k = 6 n^2 gives the image of --terms all (error 0), and
@@ -47,7 +48,7 @@ endfunction()
 if(CASE STREQUAL "report")
   e2e_relight(report T.wlt --env ${DATA}/sun.exr ${DATA}/forest.exr -o rep --scene ${scene}
     --terms 6,24,96,all --sh-terms 4,9,25 --k 24 --reps 2)
-  foreach(f report.md meta.json sun.csv forest.csv sun-plots.png forest-plots.png sun-errors.png
+  foreach(f report.md meta.json headline.csv sun.csv forest.csv sun-plots.png forest-plots.png sun-errors.png
       forest-errors.png sun-reference.png sun-magnitude-24.png sun-transport-24.png sun-sh-16.png
       sun-linear-24.png forest-reference.png forest-sh-16.png)
     if(NOT EXISTS ${WORK}/rep/${f})
@@ -89,7 +90,8 @@ if(CASE STREQUAL "report")
   file(READ ${WORK}/rep/report.md md)
   foreach(want "wavelets, magnitude" "wavelets, transport-weighted" "wavelets, area-weighted"
       "linear wavelets" "spherical harmonics" "Pareto front" "Headline" "## sun.exr" "## forest.exr"
-      "Machine and device" "GB/s" "relight report T.wlt" "sun-errors.png" "sun-sh-16.png")
+      "Machine and device" "GB/s" "relight report T.wlt" "sun-errors.png" "sun-sh-16.png"
+      "1%: terms, SH / magnitude / transport" "(headline.csv)")
     string(FIND "${md}" "${want}" at)
     if(at LESS 0)
       message(FATAL_ERROR "report.md does not mention \"${want}\"")

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""tools/report.py on synthetic numbers with known answers: the Pareto front, the time to reach an
-image error (log-log interpolation, sweep points, "not reached"), the headline's errors at k and
-SH-over-wavelet time ratios, and a whole report.md from a synthetic folder (written only when
-complete).   usage: test_report.py TOOLS_DIR WORK_DIR"""
+"""tools/report.py on synthetic numbers with known answers: the Pareto front, the time and the
+number of terms to reach an image error (log-log interpolation, sweep points, "not reached"), the
+headline's errors at k and SH-over-wavelet time ratios, and a whole report.md and headline.csv from
+a synthetic folder (written only when complete).   usage: test_report.py TOOLS_DIR WORK_DIR"""
 
 import json
 import math
@@ -61,6 +61,28 @@ def test_time_to_reach(R):
     check(t is None, "None errors: %s" % t)
 
 
+def test_terms_to_reach(R):
+    # Halfway in log(error) between 0.1 and 0.001 is 0.01: halfway in log(terms), sqrt(10 * 1000) = 100.
+    k, how = R.terms_to_reach(rows("m", [(10, 0.1, 1.0), (1000, 0.001, 10.0)]), 0.01)
+    check(k == 100 and how == "interpolated k=10..1000", "terms interpolation: %s %s" % (k, how))
+    # Rounded up: a quarter of the way from 10 to 1000 in log(error) is 10^1.5 = 31.6 -> 32 terms.
+    k, how = R.terms_to_reach(rows("m", [(10, 0.1, 1.0), (1000, 0.001, 10.0)]), 0.1 * 10 ** -0.5)
+    check(k == 32, "terms rounded up: %s" % k)
+    # A swept point below the target: the fewest terms, even when a later point is faster.
+    k, how = R.terms_to_reach(rows("m", [(5, 0.004, 0.9), (10, 0.002, 0.7)]), 0.01)
+    check(k == 5 and how == "sweep point k=5", "terms at the first point: %s %s" % (k, how))
+    # Not monotonic: the first crossing (10..20) needs fewer terms than the later point 100.
+    pts = [(10, 0.1, 1.0), (20, 0.005, 2.0), (50, 0.02, 3.0), (100, 0.001, 4.0)]
+    k, how = R.terms_to_reach(rows("m", pts), 0.01)
+    want = math.ceil(math.exp(math.log(10) + math.log(10.0) / math.log(20.0) * math.log(2.0)) - 1e-9)
+    check(k == want and how == "interpolated k=10..20", "terms, two crossings: %s %s (want %s)" % (k, how, want))
+    # A zero error is reached as swept; not reached stays None.
+    k, how = R.terms_to_reach(rows("m", [(10, 0.1, 1.0), (384, 0.0, 3.0)]), 0.01)
+    check(k == 384 and how == "sweep point k=384", "terms, zero error: %s %s" % (k, how))
+    k, how = R.terms_to_reach(rows("m", [(9, 0.3, 1.0), (25, 0.2, 2.0)]), 0.05)
+    check(k is None and how == "not reached", "terms not reached: %s %s" % (k, how))
+
+
 def test_headline(R):
     methods = {
         "magnitude": rows("magnitude", [(10, 0.1, 0.5), (100, 0.001, 2.0)]),
@@ -79,6 +101,15 @@ def test_headline(R):
     check(close(h["ratio"][("magnitude", 0.01)], t_sh / t_mag), "ratio SH/magnitude at 1%%: %s" %
           h["ratio"][("magnitude", 0.01)])
     check(h["reach"]["transport"][0.01] == (None, "not reached"), "transport never reaches 1%")
+    # Terms: magnitude reaches 1% halfway in log between k=10 and k=100, ceil(31.62) = 32; SH at
+    # 5% on its k=81 point; transport 5% between 10 and 100 at log(0.25)/log(0.1) of the way.
+    check(h["terms"]["magnitude"][0.01] == (32, "interpolated k=10..100"), "magnitude terms to 1%%: %s" %
+          (h["terms"]["magnitude"][0.01],))
+    check(h["terms"]["sh"][0.05] == (81, "sweep point k=81"), "SH terms to 5%%: %s" % (h["terms"]["sh"][0.05],))
+    want = math.ceil(10 * 10 ** (math.log(0.25) / math.log(0.1)) - 1e-9)
+    check(h["terms"]["transport"][0.05][0] == want, "transport terms to 5%%: %s, want %s" %
+          (h["terms"]["transport"][0.05], want))
+    check(h["terms"]["transport"][0.01] == (None, "not reached"), "transport terms: not reached")
     check(h["ratio"][("transport", 0.01)] is None, "no ratio when a method does not reach it")
     # 5%: SH's sweep point k=81 sits exactly on it; faster than the interpolation from k=25.
     check(close(h["reach"]["sh"][0.05][0], 2.0), "SH reaches 5%% at its k=81 point: %s" % (h["reach"]["sh"][0.05],))
@@ -146,6 +177,29 @@ def test_write_report(R, work):
                  "relight report T.wlt --env syn.exr -o rep", "syn-plots.png", "syn-errors.png",
                  "![magnitude](syn-magnitude-100.png)", "3.20% (K=100)", "0.300% (k=100)", "3.00% (K=100)", "against all wavelet terms"]:
         check(want in md, "report.md lacks %r" % want)
+    # The terms each method needs: magnitude reaches 5% and 1% against the reference (error + 2e-3)
+    # between k=10 and k=100; SH (3.2% at K=100) reaches 5% only.
+    check("5%: terms, SH / magnitude / transport" in md, "report.md has the terms columns")
+    import csv
+    with open(os.path.join(d, "headline.csv"), newline="") as f:
+        hl = list(csv.DictReader(f))
+    check(list(hl[0].keys()) == R.HEADLINE_CSV if hl else False, "headline.csv header")
+    # 2 errors (reference, all terms) x 2 targets x 2 methods.
+    check(len(hl) == 8, "headline.csv has %d rows, expected 8" % len(hl))
+    got = {(r["error"], r["target"], r["method"]): r for r in hl}
+    r = got.get(("reference", "0.01", "magnitude"))
+    f = math.log(0.01 / 0.102) / math.log(0.003 / 0.102)
+    want = math.ceil(10 * 10 ** f - 1e-9)
+    check(r is not None and r["terms"] == str(want) and r["terms_how"] == "interpolated k=10..100" and
+          close(float(r["frame_ms"]), 0.5 * 4 ** f, 1e-5), "headline.csv magnitude to 1%%: %s (want %d)" % (r, want))
+    r = got.get(("reference", "0.01", "sh"))
+    check(r is not None and r["terms"] == "" and r["frame_ms"] == "" and r["terms_how"] == "not reached" and
+          r["terms_at_k"] == "100" and close(float(r["error_at_k"]), 0.032), "headline.csv SH to 1%%: %s" % r)
+    r = got.get(("all_terms", "0.05", "sh"))
+    f = math.log(0.05 / 0.1) / math.log(0.03 / 0.1)
+    check(r is not None and r["terms"] == str(math.ceil(25 * 4 ** f - 1e-9)), "headline.csv SH to 5%%, all terms: %s"
+          % r)
+    check(not os.path.exists(os.path.join(d, "headline.csv.tmp")), "no headline.csv.tmp left")
     # The sentence says whether 10x holds.
     check("an order of magnitude: " in md, "report.md has the verdict")
     for f in ["syn-plots.png", "syn-errors.png"]:
@@ -183,6 +237,7 @@ def main():
     os.makedirs(work, exist_ok=True)
     test_pareto(R)
     test_time_to_reach(R)
+    test_terms_to_reach(R)
     test_headline(R)
     test_write_report(R, work)
     print("test_report: %s" % ("%d failures" % len(failures) if failures else "all passed"))

@@ -102,6 +102,31 @@ def time_to_reach(rows, target, key="image_rel_l2"):
     return best, how
 
 
+def terms_to_reach(rows, target, key="image_rel_l2"):
+    """The fewest terms with which one method's image error is <= target.
+
+    The same reading of the sweep as time_to_reach, in terms instead of time: between
+    consecutive points whose errors straddle the target, log(terms) is interpolated linearly
+    against log(error) and rounded up to a whole term; every point at or below the target is a
+    candidate as swept. Returns (terms, how) with how as time_to_reach's, or (None, "not
+    reached")."""
+    pts = sorted((r for r in rows if r.get(key) is not None), key=lambda r: r["terms"])
+    best, how = None, "not reached"
+    for r in pts:
+        if r[key] <= target and (best is None or r["terms"] < best):
+            best, how = r["terms"], "sweep point k=%d" % r["terms"]
+    for a, b in zip(pts, pts[1:]):
+        ea, eb = a[key], b[key]
+        if not (ea > target >= eb) or eb <= 0 or a["terms"] <= 0:
+            continue
+        f = (math.log(target) - math.log(ea)) / (math.log(eb) - math.log(ea))
+        k = math.exp(math.log(a["terms"]) + f * (math.log(b["terms"]) - math.log(a["terms"])))
+        k = min(b["terms"], max(a["terms"] + 1, int(math.ceil(k - 1e-9))))
+        if best is None or k < best:
+            best, how = k, "interpolated k=%d..%d" % (a["terms"], b["terms"])
+    return best, how
+
+
 def at_terms(rows, k, key="image_rel_l2"):
     """The point with the most terms <= k (k itself when swept), or None."""
     pts = [r for r in rows if r["terms"] <= k and r.get(key) is not None]
@@ -109,13 +134,15 @@ def at_terms(rows, k, key="image_rel_l2"):
 
 
 def headline(methods, k=100, key="image_rel_l2", targets=TARGETS):
-    """For one environment: the error of each method at k terms (SH: the largest swept K <= k)
-    and the time each needs to reach each target, and SH's time over each wavelet scheme's."""
-    out = {"k": k, "key": key, "at_k": {}, "reach": {}, "ratio": {}}
+    """For one environment: the error of each method at k terms (SH: the largest swept K <= k),
+    the time and the number of terms each needs to reach each target, and SH's time over each
+    wavelet scheme's."""
+    out = {"k": k, "key": key, "at_k": {}, "reach": {}, "terms": {}, "ratio": {}}
     for m, rows in methods.items():
         p = at_terms(rows, k, key)
         out["at_k"][m] = (p["terms"], p[key]) if p else None
         out["reach"][m] = {t: time_to_reach(rows, t, key) for t in targets}
+        out["terms"][m] = {t: terms_to_reach(rows, t, key) for t in targets}
     if "sh" in methods:
         for w in WAVELETS:
             if w not in methods:
@@ -149,6 +176,13 @@ def fmt_ms(t):
 def fmt_reach(r):
     t, how = r
     return "not reached" if t is None else "%s (%s)" % (fmt_ms(t), how)
+
+
+def fmt_terms(r):
+    """A terms_to_reach result in a table: the count, "-" when not reached, "" when unknown."""
+    if r is None:
+        return "-"
+    return "-" if r[0] is None else "%d" % r[0]
 
 
 def fmt_ratio(x):
@@ -260,6 +294,33 @@ def heat_maps(plt, np, env, out_dir):
 
 # ---- The report -------------------------------------------------------------------------------
 
+HEADLINE_CSV = ["env", "error", "target", "method", "terms", "terms_how", "frame_ms", "frame_how", "k",
+                "terms_at_k", "error_at_k"]
+
+
+def write_headline_csv(path, heads, names, errors):
+    """The headline's numbers, one row per (environment, target, method): the terms and the frame
+    time that reach the target (empty when not reached), how each was read off the sweep, and the
+    method's error at k terms. errors names, per entry of heads, the image error it used
+    ("reference": against the brute-force reference, "all_terms": against every wavelet term).
+    Written through a temporary file and renamed."""
+    lines = [",".join(HEADLINE_CSV)]
+    for name, h, error in zip(names, heads, errors):
+        for t in TARGETS:
+            for m in h["reach"]:
+                terms, terms_how = h["terms"][m][t]
+                ms, ms_how = h["reach"][m][t]
+                ak = h["at_k"].get(m)
+                lines.append(",".join([
+                    name, error, "%g" % t, m, "" if terms is None else "%d" % terms, terms_how,
+                    "" if ms is None else "%.6g" % ms, ms_how, "%d" % h["k"], "" if ak is None else "%d" % ak[0],
+                    "" if ak is None else "%.6g" % ak[1]]))
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    os.replace(tmp, path)
+
+
 def headline_rows(heads, names, key_label):
     rows = []
     for name, h in zip(names, heads):
@@ -273,11 +334,13 @@ def headline_rows(heads, names, key_label):
                 r = h["reach"].get(m, {}).get(t)
                 cells.append(fmt_ms(r[0]) if r and r[0] is not None else ("not reached" if r else "-"))
             cells.append(" / ".join(fmt_ratio(h["ratio"].get((w, t))) for w in WAVELETS))
+            cells.append(" / ".join(fmt_terms(h["terms"].get(m, {}).get(t)) for m in ["sh"] + WAVELETS))
         rows.append(cells)
     header = ["environment", "SH at %d" % heads[0]["k"]] + ["%s at %d" % (w, heads[0]["k"]) for w in WAVELETS]
     for t in TARGETS:
         header += ["%s: SH" % fmt_target(t)] + ["%s: %s" % (fmt_target(t), w) for w in WAVELETS]
         header += ["%s: SH time over magnitude's / transport's" % fmt_target(t)]
+        header += ["%s: terms, SH / magnitude / transport" % fmt_target(t)]
     return "Image error %s.\n\n" % key_label + md_table(header, rows)
 
 
@@ -402,9 +465,14 @@ def write_report(out_dir):
               "square below), and the smallest frame time at which each method reaches 5%% and 1%% image error, "
               "interpolated linearly in log(time) against log(error) between the two sweep points that straddle "
               "it (or the fastest sweep point at or below it; \"not reached\" when no point of the sweep gets "
-              "there), and SH's time over each wavelet scheme's. A frame is the whole per-frame work: lighting "
+              "there), SH's time over each wavelet scheme's, and the fewest terms (SH: coefficients) each "
+              "needs, read off the sweep the same way in log(terms), rounded up (\"-\": not reached); "
+              "[headline.csv](headline.csv) holds these numbers and how each was read. A frame is the whole per-frame work: lighting "
               "transform (Haar, or the SH projection), selection, product and resolve." % (k, k))
     md.append("")
+    errors = [("reference" if has_ref else "all_terms", heads)] + ([("all_terms", heads_all)] if has_ref else [])
+    write_headline_csv(os.path.join(out_dir, "headline.csv"), [h for _, hs in errors for h in hs],
+                       names * len(errors), [e for e, hs in errors for _ in hs])
     md.append(headline_rows(heads, names, "against the brute-force reference" if has_ref else "against all terms"))
     md.append("")
     md.append(verdict(heads, names))

@@ -3,6 +3,8 @@
 #   data/hdri/*.exr    the 8 CC0 studio-light HDRIs of blender-data (1024x512 lat-long)
 #   data/meshes/*.off  the sample meshes of libcgal-demo (bunny00.off, armadillo.off, ...)
 #   data/meshes/bunny.ply  bunny00.off converted by Assimp (Mitsuba reads PLY, not OFF)
+#   data/meshes/plant.ply  a seeded plant of thin leaves on stems, made by data/make_plant.py
+#                          (Debian's python3, no packages) for data/scenes/plant.xml
 # Uses apt-get download and dpkg -x into data/.cache; does nothing when the files are there.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -42,6 +44,10 @@ fi
 if [ ! -f "$here/meshes/bunny.ply" ]; then
   assimp export "$here/meshes/bunny00.off" "$here/meshes/bunny.ply.tmp" -fplyb >/dev/null
   mv "$here/meshes/bunny.ply.tmp" "$here/meshes/bunny.ply"
+fi
+
+if [ ! -f "$here/meshes/plant.ply" ]; then
+  python3 "$here/make_plant.py" "$here/meshes/plant.ply" >/dev/null
 fi
 
 n_hdri=$(ls "$here"/hdri/*.exr | wc -l)

@@ -51,3 +51,8 @@ if(_wl_mitsuba)
       DEFS -DCASE=${c} -DPYTHON=${WL_PYTHON})
   endforeach()
 endif()
+# The report's headline scene against Mitsuba (its mesh made by data/make_plant.py).
+if(_wl_mitsuba)
+  wl_add_e2e_test(e2e_mitsuba_plant SCRIPT e2e_plant.cmake LABELS "mitsuba;real" NODATA
+    DEFS -DPYTHON=${WL_PYTHON})
+endif()

@@ -8,6 +8,7 @@
     <default name="res" value="512"/>
     <default name="env" value="../hdri/sunrise.exr"/>
     <default name="spp" value="64"/>
+    <default name="plant" value="../meshes/plant.ply"/>
 
     <integrator type="direct"/>
 
@@ -28,7 +29,7 @@
 
     <!-- The occluder: thin leaves on stems, green on both sides. -->
     <shape type="ply">
-        <string name="filename" value="../meshes/plant.ply"/>
+        <string name="filename" value="$plant"/>
         <transform name="to_world">
             <translate x="0.45" z="0.05"/>
         </transform>

@@ -113,7 +113,14 @@ def test_headline(R):
     check(h["ratio"][("transport", 0.01)] is None, "no ratio when a method does not reach it")
     # 5%: SH's sweep point k=81 sits exactly on it; faster than the interpolation from k=25.
     check(close(h["reach"]["sh"][0.05][0], 2.0), "SH reaches 5%% at its k=81 point: %s" % (h["reach"]["sh"][0.05],))
+    # SH's best is 0.1% (K=144, 16 ms): magnitude reaches it at its k=100 point in 2 ms, transport not.
+    check(h["sh_best"] == 0.001 and h["terms"]["magnitude"][0.001] == (100, "sweep point k=100") and
+          close(h["ratio"][("magnitude", 0.001)], 8.0) and h["reach"]["transport"][0.001][0] is None,
+          "SH's best: %s %s" % (h.get("sh_best"), h["terms"]["magnitude"].get(0.001)))
     v = R.verdict([h], ["synthetic.exr"])
+    check("**SH's best image error** (the smallest in its sweep): synthetic.exr: 0.100% (K=144, 16 ms); the "
+          "wavelets reach it, magnitude with 100 terms in 2 ms: the faster wavelet scheme is 8× faster than SH (an "
+          "order of magnitude: no)." in v, "verdict at SH's best: %s" % v)
     check("**1% image error**: synthetic.exr: the faster wavelet scheme is 4.7× faster than SH (an order of "
           "magnitude: no)" in v, "verdict at 1%%: %s" % v)
     fast = {"magnitude": rows("magnitude", [(10, 0.1, 0.05), (100, 0.001, 0.2)]), "sh": methods["sh"]}
@@ -184,9 +191,20 @@ def test_write_report(R, work):
     with open(os.path.join(d, "headline.csv"), newline="") as f:
         hl = list(csv.DictReader(f))
     check(list(hl[0].keys()) == R.HEADLINE_CSV if hl else False, "headline.csv header")
-    # 2 errors (reference, all terms) x 2 targets x 2 methods.
-    check(len(hl) == 8, "headline.csv has %d rows, expected 8" % len(hl))
+    # 2 errors (reference, all terms) x 3 targets (5%, 1%, SH's best) x 2 methods.
+    check(len(hl) == 12, "headline.csv has %d rows, expected 12" % len(hl))
     got = {(r["error"], r["target"], r["method"]): r for r in hl}
+    # SH's best against the reference is 3.2% (K=100, 16 ms); magnitude reaches it between k=10
+    # and k=100, at f of the way in log(error).
+    f = math.log(0.032 / 0.102) / math.log(0.003 / 0.102)
+    r = got.get(("reference", "0.032", "magnitude"))
+    check(r is not None and r["target_kind"] == "sh_best" and r["terms"] == str(math.ceil(10 * 10 ** f - 1e-9))
+          and close(float(r["frame_ms"]), 0.5 * 4 ** f, 1e-5), "headline.csv magnitude to SH's best: %s" % r)
+    r = got.get(("reference", "0.032", "sh"))
+    check(r is not None and r["terms"] == "100" and r["frame_ms"] == "16", "headline.csv SH to its best: %s" % r)
+    check("**SH's best image error** (the smallest in its sweep): syn.exr: 3.20% (K=100, 16 ms); the wavelets "
+          "reach it, magnitude with 22 terms in 0.789 ms: the faster wavelet scheme is 20× faster than SH (an "
+          "order of magnitude: yes)" in md, "report.md: the verdict at SH's best")
     r = got.get(("reference", "0.01", "magnitude"))
     f = math.log(0.01 / 0.102) / math.log(0.003 / 0.102)
     want = math.ceil(10 * 10 ** f - 1e-9)

@@ -150,6 +150,19 @@ def headline(methods, k=100, key="image_rel_l2", targets=TARGETS):
             for t in targets:
                 ts, tw = out["reach"]["sh"][t][0], out["reach"][w][t][0]
                 out["ratio"][(w, t)] = ts / tw if ts is not None and tw is not None and tw > 0 else None
+        # SH's best: the smallest error SH reaches in the sweep, and what each method needs for it
+        # (the comparison that is left when SH never reaches a target).
+        pts = [r for r in methods["sh"] if r.get(key) is not None]
+        if pts:
+            e = min(r[key] for r in pts)
+            out["sh_best"] = e
+            for m, rows in methods.items():
+                out["reach"][m][e] = time_to_reach(rows, e, key)
+                out["terms"][m][e] = terms_to_reach(rows, e, key)
+            for w in WAVELETS:
+                if w in methods:
+                    ts, tw = out["reach"]["sh"][e][0], out["reach"][w][e][0]
+                    out["ratio"][(w, e)] = ts / tw if ts is not None and tw is not None and tw > 0 else None
     return out
 
 
@@ -294,25 +307,27 @@ def heat_maps(plt, np, env, out_dir):
 
 # ---- The report -------------------------------------------------------------------------------
 
-HEADLINE_CSV = ["env", "error", "target", "method", "terms", "terms_how", "frame_ms", "frame_how", "k",
+HEADLINE_CSV = ["env", "error", "target_kind", "target", "method", "terms", "terms_how", "frame_ms", "frame_how", "k",
                 "terms_at_k", "error_at_k"]
 
 
 def write_headline_csv(path, heads, names, errors):
     """The headline's numbers, one row per (environment, target, method): the terms and the frame
     time that reach the target (empty when not reached), how each was read off the sweep, and the
-    method's error at k terms. errors names, per entry of heads, the image error it used
+    method's error at k terms. Targets: 5% and 1% (target_kind "fixed") and SH's smallest error
+    in the sweep ("sh_best"). errors names, per entry of heads, the image error it used
     ("reference": against the brute-force reference, "all_terms": against every wavelet term).
     Written through a temporary file and renamed."""
     lines = [",".join(HEADLINE_CSV)]
     for name, h, error in zip(names, heads, errors):
-        for t in TARGETS:
+        for t in TARGETS + ([h["sh_best"]] if h.get("sh_best") is not None else []):
+            kind = "fixed" if t in TARGETS else "sh_best"
             for m in h["reach"]:
                 terms, terms_how = h["terms"][m][t]
                 ms, ms_how = h["reach"][m][t]
                 ak = h["at_k"].get(m)
                 lines.append(",".join([
-                    name, error, "%g" % t, m, "" if terms is None else "%d" % terms, terms_how,
+                    name, error, kind, "%.6g" % t, m, "" if terms is None else "%d" % terms, terms_how,
                     "" if ms is None else "%.6g" % ms, ms_how, "%d" % h["k"], "" if ak is None else "%d" % ak[0],
                     "" if ak is None else "%.6g" % ak[1]]))
     tmp = path + ".tmp"
@@ -370,6 +385,28 @@ def verdict(heads, names):
                     speed = "SH is %s faster than the faster wavelet scheme" % fmt_ratio(1 / best)
                 parts.append("%s: %s (an order of magnitude: %s)" % (name, speed, "yes" if best >= 10 else "no"))
         lines.append("- **%s image error**: " % fmt_target(t) + "; ".join(parts) + ".")
+    parts = []
+    for name, h in zip(names, heads):
+        e = h.get("sh_best")
+        if e is None:
+            continue
+        sh_ms, sh_k = h["reach"]["sh"][e][0], h["terms"]["sh"][e][0]
+        ws = ["%s with %s terms in %s" % (w, h["terms"][w][e][0], fmt_ms(h["reach"][w][e][0])) for w in WAVELETS
+              if w in h["reach"] and h["reach"][w][e][0] is not None]
+        rs = [h["ratio"].get((w, e)) for w in WAVELETS]
+        rs = [r for r in rs if r is not None]
+        s = "%s: %s (K=%s, %s); " % (name, fmt_err(e), sh_k, fmt_ms(sh_ms))
+        if not rs:
+            s += "no wavelet scheme reaches it in the sweep"
+        else:
+            best = max(rs)
+            s += "the wavelets reach it, %s: " % ", ".join(ws)
+            s += ("the faster wavelet scheme is %s faster than SH" % fmt_ratio(best) if best >= 1 else
+                  "SH is %s faster than the faster wavelet scheme" % fmt_ratio(1 / best))
+            s += " (an order of magnitude: %s)" % ("yes" if best >= 10 else "no")
+        parts.append(s)
+    if parts:
+        lines.append("- **SH's best image error** (the smallest in its sweep): " + "; ".join(parts) + ".")
     return "\n".join(lines)
 
 
@@ -466,9 +503,11 @@ def write_report(out_dir):
               "interpolated linearly in log(time) against log(error) between the two sweep points that straddle "
               "it (or the fastest sweep point at or below it; \"not reached\" when no point of the sweep gets "
               "there), SH's time over each wavelet scheme's, and the fewest terms (SH: coefficients) each "
-              "needs, read off the sweep the same way in log(terms), rounded up (\"-\": not reached); "
-              "[headline.csv](headline.csv) holds these numbers and how each was read. A frame is the whole per-frame work: lighting "
-              "transform (Haar, or the SH projection), selection, product and resolve." % (k, k))
+              "needs, read off the sweep the same way in log(terms), rounded up (\"-\": not reached); below "
+              "the table, the smallest error SH reaches in its sweep and what each wavelet scheme needs to "
+              "match it; [headline.csv](headline.csv) holds these numbers and how each was read. A frame is the "
+              "whole per-frame work: lighting transform (Haar, or the SH projection), selection, product and "
+              "resolve." % (k, k))
     md.append("")
     errors = [("reference" if has_ref else "all_terms", heads)] + ([("all_terms", heads_all)] if has_ref else [])
     write_headline_csv(os.path.join(out_dir, "headline.csv"), [h for _, hs in errors for h in hs],

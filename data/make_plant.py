@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Writes a plant-like occluder as a binary little-endian PLY (float x y z, uint8 count + int32
 indices): stems rising from one base and bending outwards, each with thin pointed leaves along
-it, in all a few thousand triangles. Deterministic (a fixed seed; the same file on every machine,
-Python's own random module, no numpy), so data/fetch.sh makes it instead of fetching it.
+it, in all a few thousand triangles. Deterministic (a fixed seed and Python's own random module,
+no numpy: the same file on every run), so data/fetch.sh makes it instead of fetching it.
 
     make_plant.py OUT.ply [--seed N]
 

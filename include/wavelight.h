@@ -411,6 +411,7 @@ enum {
 };
 
 #define WL_QUANT_HALF 1 /* values: IEEE half of coefficient / row scale (row scale: max |c|) */
+#define WL_QUANT_BYTE 2 /* dense slabs: signed bytes x a per-slab scale; sparse entries: half */
 
 typedef struct wl_transport_t *wl_transport;
 
@@ -424,7 +425,7 @@ typedef struct wl_transport_info {
     uint64_t nnz;                /* stored coefficients */
     uint64_t bytes;              /* file size */
     double threshold;            /* relative L2 error budget per row */
-    int32_t quantization;        /* WL_QUANT_HALF */
+    int32_t quantization;        /* WL_QUANT_HALF or WL_QUANT_BYTE */
     unsigned index_bytes;        /* 2 when 6 n^2 <= 65536, else 4 */
     double camera_to_world[16];  /* the precompute's camera (row-major), as it stored it */
     double fov_x_degrees, near_clip, far_clip; /* fov_x in degrees (the file stores radians) */
@@ -541,10 +542,12 @@ typedef struct wl_precompute_options {
     void *rows_user;
     unsigned sh_terms;      /* (later) K = L^2 <= 1024: also project every row onto K real SH into
                                out_path + ".sh" (wl_sh_transport_load); 0: no ".sh" */
+    unsigned bits;          /* (later) 16: half values; 8: dense slabs in bytes (WL_QUANT_BYTE,
+                               docs/TRANSPORT.md); 0: the default, 16 */
 } wl_precompute_options;
 
 #define WL_PRECOMPUTE_OPTIONS_DEFAULT \
-    {sizeof(wl_precompute_options), WL_TRANSPORT_IMAGE, 0, 0, -1.0, 0, 0, 0, NULL, NULL, NULL, NULL, 0}
+    {sizeof(wl_precompute_options), WL_TRANSPORT_IMAGE, 0, 0, -1.0, 0, 0, 0, NULL, NULL, NULL, NULL, 0, 0}
 
 typedef struct wl_precompute_stats {
     size_t size;               /* sizeof(wl_precompute_stats), set by the caller */

@@ -45,8 +45,10 @@ int cmd_info(int argc, char **argv)
     printf("rows: %zu (%zu of %zu %s have rows), tiles: %zu of %u rows\n", in.rows,
            in.pixels_with_rows, in.pixels, in.mode == WL_TRANSPORT_IMAGE ? "pixels" : "vertices",
            in.tiles, in.tile_rows);
-    printf("threshold: %g (relative L2 per row), values: half x row scale, indices: %u bytes\n",
-           in.threshold, in.index_bytes);
+    printf("threshold: %g (relative L2 per row), values: %s, indices: %u bytes\n", in.threshold,
+           in.quantization == WL_QUANT_BYTE ? "8-bit slabs x slab scale x row scale (sparse: half)"
+                                            : "half x row scale",
+           in.index_bytes);
     double dense = (double)in.rows * (double)N;
     printf("nnz: %llu, %.1f per row, %.3f%% of the dense matrix\n", (unsigned long long)in.nnz,
            in.rows ? (double)in.nnz / (double)in.rows : 0.0, dense > 0 ? 100.0 * (double)in.nnz / dense : 0.0);

@@ -15,7 +15,7 @@
 static const char *USAGE =
     "relight precompute SCENE.xml -o T.wlt [--cube N] [--samples S] [--threshold E]\n"
     "       [--mode image|vertex] [--resume] [-D name=value ...] [--threads T] [--bench-rays]\n"
-    "       [--sh K] [--device SEL]";
+    "       [--sh K] [--bits 8|16] [--device SEL]";
 
 int cmd_precompute(int argc, char **argv)
 {
@@ -39,6 +39,8 @@ int cmd_precompute(int argc, char **argv)
                    "or T.wlt.ply (vertex). Defaults: --cube 32 --samples 1 --threshold 0.0015 (docs/TRANSPORT.md).\n"
                    "--sh K also projects every row onto K = L^2 spherical harmonics (K <= 1024) into\n"
                    "T.wlt.sh, the SH baseline (wl_relight_sh).\n"
+                   "--bits 8 stores the dense slabs as bytes with a scale per slab, --bits 16 as\n"
+                   "half floats (the default; docs/TRANSPORT.md, \"Quantization\").\n"
                    "Ctrl-C stops after the current chunk; --resume continues.\n",
                    USAGE);
             rc = CLI_OK;
@@ -70,6 +72,13 @@ int cmd_precompute(int argc, char **argv)
                 goto done;
             }
             po.sh_terms = (unsigned)K;
+        } else if (!strcmp(arg, "--bits") && has_value) {
+            const char *b = argv[++a];
+            if (strcmp(b, "8") && strcmp(b, "16")) {
+                rc = cli_usage("precompute", USAGE, "--bits wants 8 or 16, not \"%s\"", b);
+                goto done;
+            }
+            po.bits = (unsigned)atoi(b);
         } else if (!strcmp(arg, "--resume")) {
             po.resume = 1;
         } else if (!strcmp(arg, "--bench-rays")) {

@@ -52,7 +52,11 @@ static float16 wl_load_half16(uint q, __global const ushort *p)
 #define WL_BATCH 4 /* dense columns applied per pass over a chunk's accumulators */
 
 /* A tile's block: columns (2 or 4 bytes), pad to 4, descriptors (u32: bit 31 dense, exclusive
- * end in payload words), payload. */
+ * end in payload words), payload. A dense slab is ceil16(rows) halves (ceil16(rows) / 2 words),
+ * or in a byte file (WL_WLT_QUANT_BYTE) either that or one f32 scale s and ceil16(rows) signed
+ * bytes q (1 + ceil16(rows) / 4 words: never the same length, so the length says which). A byte's
+ * value q x s is applied as q times (light x s), one product per slab and light, the same in both
+ * kernels. */
 typedef struct wl_tile {
     __global const uchar *cols;
     __global const uint *desc;
@@ -198,6 +202,8 @@ static void wl_add_sparse(__global const uint *pl, uint b, uint e, float lr, flo
 #define WL_PREFETCH(p) ((void)(p))
 #endif
 
+#define WL_HALVES 1u /* a dense slab of halves */
+#define WL_BYTES 2u  /* a dense slab of a scale and bytes */
 #define WL_RING 64  /* matches found but not yet applied, at most */
 #define WL_FILL 32  /* matches found per refill */
 #define WL_AHEAD 16 /* matches whose data is prefetched ahead of their use */
@@ -205,7 +211,7 @@ static void wl_add_sparse(__global const uint *pl, uint b, uint e, float lr, flo
 /* The matches found but not yet applied: a ring of payload word ranges [b, e), selection slots
  * and dense flags. Entries [tail, pf) have been prefetched, [pf, head) not yet. */
 typedef struct wl_ring {
-    uint b[WL_RING], e[WL_RING], s[WL_RING], dense[WL_RING];
+    uint b[WL_RING], e[WL_RING], s[WL_RING], dense[WL_RING]; /* dense: 0, WL_HALVES, WL_BYTES */
     uint head, tail, pf;
     int done; /* no matches left */
 } wl_ring;
@@ -215,7 +221,7 @@ typedef struct wl_ring {
  * cache, independent from one match to the next only here, where the core can keep many in
  * flight; interleaved with the slab arithmetic each would stall the core for its latency. */
 static void wl_ring_fill(wl_tile tl, uint wide, __global const uint *sel, uint sel_count,
-                         wl_rank rk, uint slab_words, wl_merge *m, wl_ring *q)
+                         wl_rank rk, uint half_words, wl_merge *m, wl_ring *q)
 {
     /* Two passes, so that neither waits on the other's loads: the matches' column slots first,
      * then their descriptors. */
@@ -233,10 +239,10 @@ static void wl_ring_fill(wl_tile tl, uint wide, __global const uint *sel, uint s
     for (uint h = first; h != q->head; h++) {
         const uint i = h % WL_RING, c = q->b[i];
         const uint d = tl.desc[c], b = c ? tl.desc[c - 1] & ~WL_WLT_DENSE_FLAG : 0u;
-        const uint dense = (d & WL_WLT_DENSE_FLAG) != 0u;
+        const uint e = d & ~WL_WLT_DENSE_FLAG;
         q->b[i] = b;
-        q->e[i] = dense ? b + slab_words : d;
-        q->dense[i] = dense;
+        q->e[i] = e;
+        q->dense[i] = (d & WL_WLT_DENSE_FLAG) ? (e - b == half_words ? WL_HALVES : WL_BYTES) : 0u;
     }
 }
 
@@ -253,7 +259,8 @@ static void wl_ring_prefetch(wl_tile tl, wl_ring *q)
 }
 
 /* Adds the queued dense slabs (nb of them) to the chunks [q0, q1): per chunk three float16
- * accumulators, each slab's 16 halves decoded and multiplied by its light. */
+ * accumulators, each slab's 16 halves decoded and multiplied by its light. boff: the slabs'
+ * first payload words. */
 static void wl_apply_batch(wl_tile tl, __local float *acc, uint P, uint q0, uint q1, uint nb,
                            const uint *boff, const float *br, const float *bg, const float *bb)
 {
@@ -263,6 +270,27 @@ static void wl_apply_batch(wl_tile tl, __local float *acc, uint P, uint q0, uint
         for (uint i = 0; i < nb; i++) {
             __global const ushort *slab = (__global const ushort *)(tl.payload + boff[i]);
             float16 v = wl_load_half16(q, slab);
+            R = WL_MAC(R, v, br[i]);
+            G = WL_MAC(G, v, bg[i]);
+            B = WL_MAC(B, v, bb[i]);
+        }
+        vstore16(R, 0, pr);
+        vstore16(G, 0, pr + P);
+        vstore16(B, 0, pr + 2u * P);
+    }
+}
+
+/* The same for byte slabs: boff their first byte's word (after the scale), the lights already
+ * multiplied by the slab scales; 16 signed bytes per chunk, converted exactly to floats. */
+static void wl_apply_batch8(wl_tile tl, __local float *acc, uint P, uint q0, uint q1, uint nb,
+                            const uint *boff, const float *br, const float *bg, const float *bb)
+{
+    for (uint q = q0; q < q1; q++) {
+        __local float *pr = acc + 16u * q;
+        float16 R = vload16(0, pr), G = vload16(0, pr + P), B = vload16(0, pr + 2u * P);
+        for (uint i = 0; i < nb; i++) {
+            __global const char *slab = (__global const char *)(tl.payload + boff[i]);
+            float16 v = convert_float16(vload16(q, slab));
             R = WL_MAC(R, v, br[i]);
             G = WL_MAC(G, v, bg[i]);
             B = WL_MAC(B, v, bb[i]);
@@ -351,13 +379,13 @@ __kernel void wl_relight_tiles_chunks(__global const uint *tiles, __global const
     const wl_rank rk = {rank_words ? rank + (ulong)t * rank_words : NULL};
     const uint P = (tile_rows + 15u) & ~15u, chunks = (tl.nrows + 15u) / 16u;
     const uint per = (chunks + L - 1u) / L, q0 = min(chunks, lid * per), q1 = min(chunks, q0 + per);
-    const uint slab_words = ((tl.nrows + 15u) & ~15u) / 2u;
+    const uint half_words = ((tl.nrows + 15u) & ~15u) / 2u;
     for (uint q = q0; q < q1; q++) {
         vstore16((float16)0.0f, 0, acc + 16u * q);
         vstore16((float16)0.0f, 0, acc + P + 16u * q);
         vstore16((float16)0.0f, 0, acc + 2u * P + 16u * q);
     }
-    uint streamed = 0, bytes = 0, nb = 0;
+    uint streamed = 0, bytes = 0, nb = 0, kind = 0; /* kind: the queued slabs' */
     uint boff[WL_BATCH];
     float br[WL_BATCH], bg[WL_BATCH], bb[WL_BATCH];
     wl_merge m = {0u, 0u};
@@ -366,25 +394,36 @@ __kernel void wl_relight_tiles_chunks(__global const uint *tiles, __global const
     ring.done = 0;
     while (1) {
         if (!ring.done && ring.head - ring.tail <= WL_RING - WL_FILL)
-            wl_ring_fill(tl, wide, sel_index, sel_count, rk, slab_words, &m, &ring);
+            wl_ring_fill(tl, wide, sel_index, sel_count, rk, half_words, &m, &ring);
         wl_ring_prefetch(tl, &ring);
         if (ring.tail == ring.head) break;
         const uint i = ring.tail++ % WL_RING;
         const uint s = ring.s[i], b = ring.b[i], e = ring.e[i], dense = ring.dense[i];
         if (dense) {
-            boff[nb] = b;
-            br[nb] = sel_rgb[3 * s];
-            bg[nb] = sel_rgb[3 * s + 1];
-            bb[nb] = sel_rgb[3 * s + 2];
+            /* A batch holds one kind of slab; another kind flushes it first (order kept). */
+            if (nb && dense != kind) {
+                if (kind == WL_BYTES) wl_apply_batch8(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
+                else wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
+                nb = 0;
+            }
+            kind = dense;
+            const int by = dense == WL_BYTES;
+            const float f = by ? as_float(tl.payload[b]) : 1.0f;
+            boff[nb] = by ? b + 1u : b;
+            br[nb] = by ? sel_rgb[3 * s] * f : sel_rgb[3 * s];
+            bg[nb] = by ? sel_rgb[3 * s + 1] * f : sel_rgb[3 * s + 1];
+            bb[nb] = by ? sel_rgb[3 * s + 2] * f : sel_rgb[3 * s + 2];
             if (++nb == WL_BATCH) {
-                wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
+                if (by) wl_apply_batch8(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
+                else wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
                 nb = 0;
             }
             streamed += tl.nrows;
-            bytes += 4u * slab_words + 4u;
+            bytes += 4u * (e - b) + 4u;
         } else {
             /* Flush the batch first: each row sees its columns in ascending order. */
-            if (nb) wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
+            if (nb && kind == WL_BYTES) wl_apply_batch8(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
+            else if (nb) wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
             nb = 0;
             wl_add_sparse(tl.payload, b, e, sel_rgb[3 * s], sel_rgb[3 * s + 1], sel_rgb[3 * s + 2],
                           acc, P, 16u * q0, 16u * q1);
@@ -392,7 +431,8 @@ __kernel void wl_relight_tiles_chunks(__global const uint *tiles, __global const
             bytes += 4u * (e - b) + 4u;
         }
     }
-    if (nb) wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
+    if (nb && kind == WL_BYTES) wl_apply_batch8(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
+    else if (nb) wl_apply_batch(tl, acc, P, q0, q1, nb, boff, br, bg, bb);
     barrier(CLK_LOCAL_MEM_FENCE); /* a pixel's rows may be another work-item's */
     for (uint r = 16u * q0; r < min(16u * q1, tl.nrows); r++)
         wl_tile_finish(tl, r, acc, P, row_factor, row_out, row_end, pixel_rows, background,
@@ -419,14 +459,27 @@ __kernel void wl_relight_tiles_rows(__global const uint *tiles, __global const u
     const wl_tile tl = wl_tile_open(tiles, blocks, wide, tile_rows, rows, t);
     const wl_rank rk = {rank_words ? rank + (ulong)t * rank_words : NULL};
     const uint P = (tile_rows + 15u) & ~15u;
-    const uint slab_words = ((tl.nrows + 15u) & ~15u) / 2u;
+    const uint half_words = ((tl.nrows + 15u) & ~15u) / 2u;
     for (uint r = lid; r < tl.nrows; r += L) acc[r] = acc[P + r] = acc[2u * P + r] = 0.0f;
     uint streamed = 0, bytes = 0, c, s;
     wl_merge m = {0u, 0u};
     while (wl_next_match(tl, wide, sel_index, sel_count, rk, &m, &c, &s)) {
         uint w = tl.desc[c], b = c ? tl.desc[c - 1] & ~WL_WLT_DENSE_FLAG : 0u;
+        const uint e = w & ~WL_WLT_DENSE_FLAG;
         float lr = sel_rgb[3 * s], lg = sel_rgb[3 * s + 1], lb = sel_rgb[3 * s + 2];
-        if (w & WL_WLT_DENSE_FLAG) {
+        if ((w & WL_WLT_DENSE_FLAG) && e - b != half_words) {
+            const float f = as_float(tl.payload[b]);
+            const float fr = lr * f, fg = lg * f, fb = lb * f;
+            __global const char *slab = (__global const char *)(tl.payload + b + 1u);
+            for (uint r = lid; r < tl.nrows; r += L) {
+                float v = (float)slab[r];
+                acc[r] = WL_MAC(acc[r], v, fr);
+                acc[P + r] = WL_MAC(acc[P + r], v, fg);
+                acc[2u * P + r] = WL_MAC(acc[2u * P + r], v, fb);
+            }
+            streamed += tl.nrows;
+            bytes += 4u * (e - b) + 4u;
+        } else if (w & WL_WLT_DENSE_FLAG) {
             __global const ushort *slab = (__global const ushort *)(tl.payload + b);
             for (uint r = lid; r < tl.nrows; r += L) {
                 float v = wl_half_value(slab[r]);
@@ -435,9 +488,8 @@ __kernel void wl_relight_tiles_rows(__global const uint *tiles, __global const u
                 acc[2u * P + r] = WL_MAC(acc[2u * P + r], v, lb);
             }
             streamed += tl.nrows;
-            bytes += 4u * slab_words + 4u;
+            bytes += 4u * (e - b) + 4u;
         } else {
-            uint e = w & ~WL_WLT_DENSE_FLAG;
             for (uint k = b; k < e; k++) {
                 uint x = tl.payload[k], r = x >> 16;
                 if (r % L != lid) continue;

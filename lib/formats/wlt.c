@@ -35,6 +35,7 @@
 #define M_CONSTANT 44      /* u32 flag, then f32 rgb[3] at 48 */
 #define M_CONSTANT_RGB 48
 #define M_FILM 60          /* u32 film width, height (vertex mode) */
+#define M_HALF_BAND 68     /* u32: byte files, the corner of each face kept in half slabs */
 #define M_PIXELS 72        /* u64 pixels, rows, nnz, columns, job hash */
 #define M_ROWS 80
 #define M_NNZ 88
@@ -78,6 +79,27 @@ uint32_t wl_wlt_slab_halves(uint32_t rows)
     return (uint32_t)align_up(rows, WL_WLT_SLAB_ROWS);
 }
 
+uint32_t wl_wlt_slab_words(uint32_t rows, int bytes)
+{
+    uint32_t h = wl_wlt_slab_halves(rows);
+    return bytes ? 1 + h / 4 : h / 2;
+}
+
+int wl_wlt_column_bytes(const wl_wlt_meta *m, uint32_t col)
+{
+    if (m->quantization != WL_WLT_QUANT_BYTE) return 0;
+    const uint32_t p = col % (m->n * m->n), y = p / m->n, x = p % m->n;
+    return !(y < m->half_band && x < m->half_band);
+}
+
+float wl_wlt_byte_scale(float maxabs) { return maxabs / 127.0f; }
+
+int wl_wlt_byte_quantize(float v, float scale)
+{
+    float q = rintf(v / scale); /* the default rounding: to nearest, ties to even */
+    return q > 127.0f ? 127 : q < -127.0f ? -127 : (int)q;
+}
+
 void wl_wlt_tile_get(const wl_wlt_view *v, uint32_t t, wl_wlt_tile *out)
 {
     const uint8_t *d = v->tiles_data + 16 * (size_t)t;
@@ -89,6 +111,7 @@ void wl_wlt_tile_get(const wl_wlt_view *v, uint32_t t, wl_wlt_tile *out)
                                ? v->meta.tile_rows
                                : v->rows - (uint64_t)t * v->meta.tile_rows);
     out->slab_halves = wl_wlt_slab_halves(out->rows);
+    out->quantization = v->quantization;
     out->index_bytes = v->index_bytes;
     out->block = v->blocks_data + off;
     wl_wlt_block_parts(out->columns, v->index_bytes, &desc_at, &payload_at);
@@ -108,6 +131,19 @@ int wl_wlt_tile_column(const wl_wlt_tile *tl, uint32_t c, uint32_t *index, uint3
     *begin = prev & ~WL_WLT_DENSE_FLAG;
     *end = w & ~WL_WLT_DENSE_FLAG;
     return (w & WL_WLT_DENSE_FLAG) != 0;
+}
+
+double wl_wlt_slab_value(const wl_wlt_tile *tl, uint32_t begin, uint32_t end, uint32_t r)
+{
+    const uint8_t *slab = tl->payload + 4 * (size_t)begin;
+    if (end - begin != tl->slab_halves / 2) {
+        float sc;
+        memcpy(&sc, slab, 4);
+        return (double)(int8_t)slab[4 + (size_t)r] * (double)sc;
+    }
+    uint16_t h;
+    memcpy(&h, slab + 2 * (size_t)r, 2);
+    return wl_half_to_float(h);
 }
 
 const char *wl_wlt_section_name(unsigned s)
@@ -135,11 +171,12 @@ static void meta_encode(uint8_t *b, const wl_wlt_meta *m, const layout *l)
     wl_put32(b, M_HEIGHT, m->height);
     wl_put32(b, M_TILE_ROWS, m->tile_rows);
     wl_put32(b, M_TILES, l->tiles);
-    wl_put32(b, M_QUANT, WL_WLT_QUANT_HALF);
+    wl_put32(b, M_QUANT, m->quantization);
     wl_put32(b, M_INDEX_BYTES, wl_wlt_index_bytes(m->n));
     wl_putf(b, M_THRESHOLD, m->threshold);
     wl_put32(b, M_CHUNK_ROWS, m->chunk_rows);
     wl_put32(b, M_DIVISOR, m->dense_divisor);
+    wl_put32(b, M_HALF_BAND, m->half_band);
     wl_put32(b, M_CONSTANT, m->constant);
     for (int c = 0; c < 3; c++) wl_putf(b, M_CONSTANT_RGB + 4 * c, m->constant_rgb[c]);
     wl_put32(b, M_FILM, m->film_width);
@@ -171,6 +208,8 @@ static void meta_decode(const uint8_t *b, wl_wlt_meta *m, layout *l)
     m->threshold = wl_getf(b, M_THRESHOLD);
     m->chunk_rows = wl_get32(b, M_CHUNK_ROWS);
     m->dense_divisor = wl_get32(b, M_DIVISOR);
+    m->quantization = wl_get32(b, M_QUANT);
+    m->half_band = wl_get32(b, M_HALF_BAND);
     m->constant = wl_get32(b, M_CONSTANT);
     for (int c = 0; c < 3; c++) m->constant_rgb[c] = wl_getf(b, M_CONSTANT_RGB + 4 * c);
     m->film_width = wl_get32(b, M_FILM);
@@ -291,7 +330,7 @@ static wl_result parse_frame(const uint8_t *data, size_t size, unsigned flags, w
         if (mb[i]) return wl_io_fail(err, WL_ERROR_BAD_DATA, "reserved META bytes are not zero");
     if ((r = check_meta(&v->meta, err)) != WL_OK) return r;
     v->tiles = l.tiles;
-    v->quantization = wl_get32(mb, M_QUANT);
+    v->quantization = v->meta.quantization;
     v->index_bytes = l.index_bytes;
     v->pixels = l.pixels;
     v->rows = l.rows;
@@ -313,9 +352,14 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_io_e
     if (r != WL_OK) return r;
     const wl_wlt_meta *m = &v->meta;
     const uint64_t N = 6ull * m->n * m->n;
-    if (v->quantization != WL_WLT_QUANT_HALF)
-        return wl_io_fail(err, WL_ERROR_UNSUPPORTED, "quantization %u is unknown (1: half x row scale)",
-                    v->quantization);
+    if (v->quantization != WL_WLT_QUANT_HALF && v->quantization != WL_WLT_QUANT_BYTE)
+        return wl_io_fail(err, WL_ERROR_UNSUPPORTED,
+                          "quantization %u is unknown (1: half x row scale, 2: 8-bit slabs)",
+                          v->quantization);
+    if (v->quantization == WL_WLT_QUANT_BYTE ? m->half_band > m->n : m->half_band != 0)
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "half band %u is out of range (%s)", m->half_band,
+                          v->quantization == WL_WLT_QUANT_BYTE ? "at most the cube size"
+                                                               : "0 in a half file");
     if (v->index_bytes != wl_wlt_index_bytes(m->n))
         return wl_io_fail(err, WL_ERROR_BAD_DATA, "index width %u bytes, expected %u for cube %u",
                     v->index_bytes, wl_wlt_index_bytes(m->n), m->n);
@@ -400,7 +444,7 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_io_e
         uint32_t nc = wl_get32(d, 8), nw = wl_get32(d, 12);
         uint32_t nrows = (uint32_t)((uint64_t)t + 1 < v->tiles ? m->tile_rows
                                                                : v->rows - (uint64_t)t * m->tile_rows);
-        const uint32_t slab_words = wl_wlt_slab_halves(nrows) / 2;
+        const uint32_t slab_words = wl_wlt_slab_words(nrows, 0); /* the longer kind */
         if (off != at)
             return wl_io_fail(err, WL_ERROR_BAD_DATA, "tile %u: block at %llu, expected %llu", t,
                         (unsigned long long)off, (unsigned long long)at);
@@ -430,13 +474,35 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_io_e
                             "tile %u: column %u ends at word %u (not monotonic or past %u)", t, c,
                             cend, nw);
             uint32_t count = 0;
+            const int bytes8 = wl_wlt_column_bytes(m, col);
             if (dense) {
-                if (cend - prev_end != slab_words)
+                const uint32_t want = wl_wlt_slab_words(nrows, bytes8);
+                if (cend - prev_end != want)
                     return wl_io_fail(err, WL_ERROR_BAD_DATA,
                                 "tile %u: column %u is flagged dense but its slab is %u words, not "
-                                "%u", t, col, cend - prev_end, slab_words);
+                                "%u", t, col, cend - prev_end, want);
                 const uint8_t *slab = pl + 4 * (uint64_t)prev_end;
-                for (uint32_t r2 = 0; r2 < 2 * slab_words; r2++) {
+                if (bytes8) {
+                    float sc = wl_getf(slab, 0);
+                    /* the decoded values stay inside the half range, as in a half file */
+                    if (!(sc > 0.0f && sc <= 65504.0f / 127.0f))
+                        return wl_io_fail(err, WL_ERROR_BAD_DATA,
+                                    "tile %u: column %u has slab scale %g (not in (0, 65504 / 127])",
+                                    t, col, (double)sc);
+                    for (uint32_t r2 = 0; r2 < 4 * (want - 1); r2++) {
+                        uint8_t q = slab[4 + r2];
+                        if (q == 0) continue;
+                        if (r2 >= nrows)
+                            return wl_io_fail(err, WL_ERROR_BAD_DATA,
+                                        "tile %u: column %u has a value in padding row %u", t, col, r2);
+                        if (q == 0x80u)
+                            return wl_io_fail(err, WL_ERROR_BAD_DATA,
+                                        "tile %u: column %u holds -128 (bytes are in [-127, 127])", t,
+                                        col);
+                        count++;
+                    }
+                }
+                for (uint32_t r2 = 0; !bytes8 && r2 < 2 * want; r2++) {
                     uint16_t h;
                     memcpy(&h, slab + 2 * (size_t)r2, 2);
                     if (h == 0) continue;
@@ -454,10 +520,26 @@ wl_result wl_wlt_parse(const uint8_t *data, size_t size, wl_wlt_view *v, wl_io_e
                                 "%u: it must be sparse)", t, col, count, nrows, D);
             } else {
                 count = cend - prev_end;
-                if ((uint64_t)count * D > nrows)
+                /* In a byte file the rule counts the entries whose byte would be non-zero. */
+                uint32_t would = count;
+                if (bytes8) {
+                    float mx = 0.0f;
+                    for (uint32_t e = prev_end; e < cend; e++) {
+                        uint16_t h = (uint16_t)(wl_get32(pl, 4 * (uint64_t)e) & 0xffffu);
+                        float a = fabsf(wl_half_to_float(h));
+                        if (half_finite(h) && a > mx) mx = a;
+                    }
+                    would = 0;
+                    for (uint32_t e = prev_end; mx > 0.0f && e < cend; e++) {
+                        uint16_t h = (uint16_t)(wl_get32(pl, 4 * (uint64_t)e) & 0xffffu);
+                        would += half_finite(h) &&
+                                 wl_wlt_byte_quantize(wl_half_to_float(h), wl_wlt_byte_scale(mx)) != 0;
+                    }
+                }
+                if ((uint64_t)would * D > nrows)
                     return wl_io_fail(err, WL_ERROR_BAD_DATA,
                                 "tile %u: column %u is flagged sparse with %u of %u rows (divisor "
-                                "%u: it must be dense)", t, col, count, nrows, D);
+                                "%u: it must be dense)", t, col, would, nrows, D);
                 int prev_row = -1;
                 for (uint32_t e = prev_end; e < cend; e++) {
                     uint32_t w = wl_get32(pl, 4 * (uint64_t)e);
@@ -654,7 +736,16 @@ wl_result wl_wlt_journal_open(const char *path, const wl_wlt_meta *meta_in, int 
     wl_wlt_meta meta = *meta_in;
     if (meta.tile_rows == 0) meta.tile_rows = WL_WLT_DEFAULT_TILE_ROWS;
     if (meta.dense_divisor == 0) meta.dense_divisor = WL_WLT_DEFAULT_DENSE_DIVISOR;
+    if (meta.quantization == 0) meta.quantization = WL_WLT_DEFAULT_QUANT;
     meta.envmap[WL_WLT_PATH_MAX - 1] = 0;
+    if (meta.quantization != WL_WLT_QUANT_HALF && meta.quantization != WL_WLT_QUANT_BYTE)
+        return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT,
+                          "quantization %u is neither 1 (half) nor 2 (8-bit slabs)",
+                          meta.quantization);
+    if (meta.quantization == WL_WLT_QUANT_BYTE ? meta.half_band > meta.n : meta.half_band != 0)
+        return wl_io_fail(err, WL_ERROR_INVALID_ARGUMENT,
+                          "half band %u: at most the cube size in a byte file, 0 in a half file",
+                          meta.half_band);
     wl_result r = check_meta(&meta, err);
     if (r != WL_OK) {
         err->code = WL_ERROR_INVALID_ARGUMENT;
@@ -745,9 +836,12 @@ wl_result wl_wlt_journal_append(wl_wlt_journal *j, const wl_wlt_chunk *c, wl_io_
 
 /* One tile's rows, turned into a column-compressed block by a stable counting sort. */
 typedef struct tile_builder {
-    uint32_t rows, index_bytes, divisor;
+    uint32_t rows, index_bytes, divisor, quant;
+    const wl_wlt_meta *meta;
     uint64_t N;
     uint32_t *count;  /* N: entries per column, then the column's next slot */
+    float *cmax;      /* byte files, N: the column's largest |value|, then its slab scale */
+    uint32_t *cq;     /* byte files, N: the column's entries whose byte is non-zero */
     uint32_t *cols;   /* distinct columns */
     size_t ncols;
     uint32_t *e_col;  /* entries in row order */
@@ -780,20 +874,44 @@ static int cmp_u32(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
-/* Serialises the current tile into b->block; returns its size or 0 on allocation failure
- * with *ok cleared. Columns with more than rows / D entries become zero-padded slabs, the rest
- * packed (row << 16 | half) entries, rows ascending. */
-static uint64_t tb_emit(tile_builder *b, uint32_t *nc_out, uint32_t *nw_out, int *ok)
+/* The entries of column col that the dense / sparse rule counts: all of them, or in a byte
+ * file those whose byte is non-zero. */
+static uint32_t tb_rule_count(const tile_builder *b, uint32_t col)
 {
+    return wl_wlt_column_bytes(b->meta, col) ? b->cq[col] : b->count[col];
+}
+
+/* Serialises the current tile into b->block; returns its size or 0 on allocation failure
+ * with *ok cleared. Columns with more than rows / D entries (in a byte file: entries whose byte
+ * is non-zero) become zero-padded slabs, the rest packed (row << 16 | half) entries, rows
+ * ascending. *nnz_out: the entries stored (a byte slab drops those whose byte is 0). */
+static uint64_t tb_emit(tile_builder *b, uint32_t *nc_out, uint32_t *nw_out, uint64_t *nnz_out,
+                        int *ok)
+{
+    const int bytes8 = b->quant == WL_WLT_QUANT_BYTE;
     b->ncols = 0;
     for (size_t e = 0; e < b->ne; e++)
         if (b->count[b->e_col[e]]++ == 0) b->cols[b->ncols++] = b->e_col[e];
     qsort(b->cols, b->ncols, sizeof *b->cols, cmp_u32);
-    const uint32_t nc = (uint32_t)b->ncols, slab_words = wl_wlt_slab_halves(b->rows) / 2;
+    if (bytes8) {
+        for (size_t e = 0; e < b->ne; e++) {
+            float a = fabsf(wl_half_to_float(b->e_val[e]));
+            if (a > b->cmax[b->e_col[e]]) b->cmax[b->e_col[e]] = a;
+        }
+        for (size_t c = 0; c < b->ncols; c++)
+            b->cmax[b->cols[c]] = wl_wlt_byte_scale(b->cmax[b->cols[c]]);
+        for (size_t e = 0; e < b->ne; e++)
+            b->cq[b->e_col[e]] +=
+                wl_wlt_byte_quantize(wl_half_to_float(b->e_val[e]), b->cmax[b->e_col[e]]) != 0;
+    }
+    const uint32_t nc = (uint32_t)b->ncols;
     uint32_t nw = 0;
+    uint64_t nnz = 0;
     for (uint32_t c = 0; c < nc; c++) {
-        uint32_t k = b->count[b->cols[c]];
-        nw += (uint64_t)k * b->divisor > b->rows ? slab_words : k;
+        uint32_t k = b->count[b->cols[c]], m = tb_rule_count(b, b->cols[c]);
+        int dense = (uint64_t)m * b->divisor > b->rows;
+        nw += dense ? wl_wlt_slab_words(b->rows, wl_wlt_column_bytes(b->meta, b->cols[c])) : k;
+        nnz += dense ? m : k;
     }
     uint64_t desc_at, payload_at, bytes = wl_wlt_block_bytes(nc, nw, b->index_bytes);
     wl_wlt_block_parts(nc, b->index_bytes, &desc_at, &payload_at);
@@ -811,7 +929,9 @@ static uint64_t tb_emit(tile_builder *b, uint32_t *nc_out, uint32_t *nw_out, int
     uint32_t run = 0;
     for (uint32_t c = 0; c < nc; c++) {
         uint32_t col = b->cols[c], k = b->count[col];
-        int dense = (uint64_t)k * b->divisor > b->rows;
+        int dense = (uint64_t)tb_rule_count(b, col) * b->divisor > b->rows;
+        const int cb = wl_wlt_column_bytes(b->meta, col);
+        if (dense && cb) memcpy(pl + 4 * (size_t)run, &b->cmax[col], 4); /* then its bytes */
         if (b->index_bytes == 2) {
             uint16_t s = (uint16_t)col;
             memcpy(b->block + 2 * (size_t)c, &s, 2);
@@ -819,14 +939,18 @@ static uint64_t tb_emit(tile_builder *b, uint32_t *nc_out, uint32_t *nw_out, int
             memcpy(b->block + 4 * (size_t)c, &col, 4);
         }
         b->count[col] = run | (dense ? WL_WLT_DENSE_FLAG : 0); /* the column's next word */
-        run += dense ? slab_words : k;
+        run += dense ? wl_wlt_slab_words(b->rows, cb) : k;
         uint32_t word = run | (dense ? WL_WLT_DENSE_FLAG : 0);
         memcpy(b->block + desc_at + 4 * (size_t)c, &word, 4);
     }
     /* Entries arrive in row order, so each sparse column's rows come out ascending. */
     for (size_t e = 0; e < b->ne; e++) {
         uint32_t *slot = &b->count[b->e_col[e]];
-        if (*slot & WL_WLT_DENSE_FLAG) {
+        if ((*slot & WL_WLT_DENSE_FLAG) && bytes8 && wl_wlt_column_bytes(b->meta, b->e_col[e])) {
+            size_t at = 4 * (size_t)(*slot & ~WL_WLT_DENSE_FLAG) + 4 + (size_t)b->e_row[e];
+            int q = wl_wlt_byte_quantize(wl_half_to_float(b->e_val[e]), b->cmax[b->e_col[e]]);
+            pl[at] = (uint8_t)(int8_t)q;
+        } else if (*slot & WL_WLT_DENSE_FLAG) {
             size_t at = 4 * (size_t)(*slot & ~WL_WLT_DENSE_FLAG) + 2 * (size_t)b->e_row[e];
             memcpy(pl + at, &b->e_val[e], 2);
         } else {
@@ -834,9 +958,16 @@ static uint64_t tb_emit(tile_builder *b, uint32_t *nc_out, uint32_t *nw_out, int
             memcpy(pl + 4 * (size_t)(*slot)++, &w, 4);
         }
     }
-    for (uint32_t c = 0; c < nc; c++) b->count[b->cols[c]] = 0;
+    for (uint32_t c = 0; c < nc; c++) {
+        b->count[b->cols[c]] = 0;
+        if (bytes8) {
+            b->cmax[b->cols[c]] = 0.0f;
+            b->cq[b->cols[c]] = 0;
+        }
+    }
     *nc_out = nc;
     *nw_out = nw;
+    *nnz_out = nnz;
     b->ne = 0;
     b->rows = 0;
     return bytes;
@@ -845,6 +976,8 @@ static uint64_t tb_emit(tile_builder *b, uint32_t *nc_out, uint32_t *nw_out, int
 static void tb_free(tile_builder *b)
 {
     free(b->count);
+    free(b->cmax);
+    free(b->cq);
     free(b->cols);
     free(b->e_col);
     free(b->e_val);
@@ -878,11 +1011,18 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_io_error *err)
     tb.N = N;
     tb.index_bytes = l.index_bytes;
     tb.divisor = m->dense_divisor;
+    tb.quant = m->quantization;
+    tb.meta = m;
     tb.count = calloc((size_t)N, sizeof *tb.count);
+    if (tb.quant == WL_WLT_QUANT_BYTE) {
+        tb.cmax = calloc((size_t)N, sizeof *tb.cmax);
+        tb.cq = calloc((size_t)N, sizeof *tb.cq);
+    }
     tb.cols = malloc((size_t)N * sizeof *tb.cols);
     wl_container_writer *w = NULL;
     wl_result r = WL_OK;
-    if (!pix || !imp || !tiles || !tb.count || !tb.cols) {
+    if (!pix || !imp || !tiles || !tb.count || !tb.cols ||
+        (tb.quant == WL_WLT_QUANT_BYTE && (!tb.cmax || !tb.cq))) {
         r = wl_io_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
         goto done;
     }
@@ -940,9 +1080,9 @@ wl_result wl_wlt_journal_finish(wl_wlt_journal *j, wl_io_error *err)
             val += 2 * (size_t)k;
             if (++tb.rows == R || row + 1 == rows) {
                 uint32_t nc, nw;
-                uint64_t ne = tb.ne;
+                uint64_t ne = 0;
                 int ok = 1;
-                uint64_t b = tb_emit(&tb, &nc, &nw, &ok);
+                uint64_t b = tb_emit(&tb, &nc, &nw, &ne, &ok);
                 if (!ok) {
                     r = wl_io_fail(err, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
                     goto done;

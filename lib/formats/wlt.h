@@ -24,7 +24,11 @@ extern "C" {
 #define WL_WLT_MAX_TILE_ROWS 256 /* entry rows are stored as uint8 */
 #define WL_WLT_DEFAULT_TILE_ROWS 256
 #define WL_WLT_DEFAULT_THRESHOLD 0.0015f /* image error ~0.07% (docs/TRANSPORT.md) */
-#define WL_WLT_QUANT_HALF 1 /* values: IEEE half of coefficient / row scale */
+#define WL_WLT_QUANT_HALF 1 /* values: IEEE half of coefficient / row scale (--bits 16) */
+/* Dense slabs: one f32 slab scale s, then a signed byte q per row (value q x s, |q| <= 127,
+ * s = the slab's largest |half value| / 127); sparse columns as in WL_WLT_QUANT_HALF (--bits 8). */
+#define WL_WLT_QUANT_BYTE 2
+#define WL_WLT_DEFAULT_QUANT WL_WLT_QUANT_HALF
 #define WL_WLT_PATH_MAX 256
 /* A tile's column is stored densely (a slab of halves, one per row) when its entries x D exceed
  * the tile's rows, sparse (packed row << 16 | half words) otherwise; D = 1 never makes a slab.
@@ -52,6 +56,11 @@ typedef struct wl_wlt_meta {
     uint32_t chunk_rows;   /* rows per append (the last may be fewer); fixes the summation
                               order of the importance, so resumed files are bitwise equal */
     uint32_t dense_divisor;/* 0: WL_WLT_DEFAULT_DENSE_DIVISOR; see WL_WLT_DENSE_FLAG */
+    uint32_t quantization; /* WL_WLT_QUANT_*; 0: WL_WLT_DEFAULT_QUANT. The journal holds halves
+                              either way; the tiles are quantized when the file is written */
+    uint32_t half_band;    /* byte files: dense columns at face positions y, x < half_band (the
+                              scaling coefficient and the coarsest details) stay half slabs;
+                              at most n. Half files: 0 */
     float threshold;       /* relative L2 budget per row */
     uint64_t job_hash;     /* the precompute's checksum of its inputs and parameters */
     double camera_to_world[16], fov_x, near_clip, far_clip;
@@ -121,18 +130,35 @@ void wl_wlt_block_parts(uint32_t columns, uint32_t index_bytes, uint64_t *desc_a
                         uint64_t *payload_at);
 /* Halves in a dense slab of a tile with `rows` rows: rows rounded up to WL_WLT_SLAB_ROWS. */
 uint32_t wl_wlt_slab_halves(uint32_t rows);
+/* Payload words of a dense slab: slab_halves / 2 (halves), 1 + slab_halves / 4 (bytes); never
+ * equal, so a slab's length says which it is. */
+uint32_t wl_wlt_slab_words(uint32_t rows, int bytes);
+/* Whether a dense column col of a file with this META is stored in bytes (WL_WLT_QUANT_BYTE, and
+ * col outside the half_band corner of its face). */
+int wl_wlt_column_bytes(const wl_wlt_meta *m, uint32_t col);
+/* The byte quantization (WL_WLT_QUANT_BYTE) of values whose largest magnitude is maxabs (> 0):
+ * the slab scale, and q = round-to-nearest-even(v / scale) clamped to [-127, 127]. Writer and
+ * parser share them, so the parser can check the dense / sparse rule on the bytes a column
+ * would have. */
+float wl_wlt_byte_scale(float maxabs);
+int wl_wlt_byte_quantize(float v, float scale);
 
 /* One tile of a parsed view, and its column c: index, dense flag, payload words [begin, end).
- * Dense: halves 2 begin .. 2 begin + slab_halves (row r at 2 begin + r, 0 = absent). Sparse:
+ * Dense (half): halves 2 begin .. 2 begin + slab_halves (row r at 2 begin + r, 0 = absent);
+ * dense (byte): word begin the f32 scale, row r's signed byte at byte 4 (begin + 1) + r. Sparse:
  * words row << 16 | half, rows ascending. */
 typedef struct wl_wlt_tile {
     uint32_t columns, words, rows, slab_halves;
+    uint32_t quantization;
     const uint8_t *block, *payload;
     uint32_t index_bytes;
 } wl_wlt_tile;
 void wl_wlt_tile_get(const wl_wlt_view *v, uint32_t t, wl_wlt_tile *out);
 int wl_wlt_tile_column(const wl_wlt_tile *tl, uint32_t c, uint32_t *index, uint32_t *begin,
                        uint32_t *end);
+/* Row r's value in the dense slab of payload words [begin, end): the half, or q x scale (exact
+ * in double); 0 for an absent row. */
+double wl_wlt_slab_value(const wl_wlt_tile *tl, uint32_t begin, uint32_t end, uint32_t r);
 
 /* ---- The encoder in front of the journal (lib/wavelet/encode.c) ---- */
 

@@ -472,7 +472,9 @@ static wl_result parse_options(wl_context ctx, const wl_precompute_options *in,
                        WL_WLT_MAX_TILE_ROWS);
     if (o->threads == 0) o->threads = wl_default_threads();
     if (o->threads > 64) o->threads = 64;
-    /* Callers built before sh_terms existed pass a smaller size and keep the default 0. */
+    /* Callers built before sh_terms (or bits) existed pass a smaller size and keep the default 0. */
+    if (o->bits != 0 && o->bits != 8 && o->bits != 16)
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "bits %u is neither 8 nor 16", o->bits);
     unsigned L = 0;
     while (L * L < o->sh_terms && L <= WL_SH_MAX_ORDER) L++;
     if (o->sh_terms && (L * L != o->sh_terms || L > WL_SH_MAX_ORDER))
@@ -593,6 +595,9 @@ static void fill_meta(const job *jb, const wl_precompute_options *o, uint64_t ha
     m->tile_rows = 0;
     m->chunk_rows = o->chunk_rows;
     m->threshold = (float)o->threshold;
+    m->quantization = o->bits == 8    ? WL_WLT_QUANT_BYTE
+                      : o->bits == 16 ? WL_WLT_QUANT_HALF
+                                      : WL_WLT_DEFAULT_QUANT;
     m->job_hash = hash;
     memcpy(m->camera_to_world, s->camera.to_world, sizeof m->camera_to_world);
     m->fov_x = s->camera.fov_x;

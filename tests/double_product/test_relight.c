@@ -12,6 +12,7 @@
 
 
 static char dir[512];
+static uint32_t g_quant; /* the files synth_write writes: WL_WLT_QUANT_*, 0 the default */
 
 typedef struct synth {
     unsigned n, width, height, mode;
@@ -89,6 +90,7 @@ static void synth_write(wl_context ctx, const synth *s, const char *path, float 
     m.tile_rows = tile_rows;
     m.chunk_rows = chunk_rows;
     m.threshold = eps;
+    m.quantization = g_quant;
     wl_wlt_writer w = NULL;
     size_t done = 1;
     CHECK_OK(ctx, wl_wlt_writer_open(ctx, path, &m, 0, &w, &done));
@@ -152,18 +154,18 @@ static void stored_read(const char *path, stored *out)
             int dense = wl_wlt_tile_column(&tl, c, &col, &begin, &end);
             out->dense_columns += dense;
             for (uint32_t k = 0; k < (dense ? tl.rows : end - begin); k++) {
-                uint16_t h;
                 uint32_t r = k;
+                double x;
                 if (dense) {
-                    memcpy(&h, tl.payload + 4 * (size_t)begin + 2 * (size_t)k, 2);
+                    x = wl_wlt_slab_value(&tl, begin, end, k);
                 } else {
                     uint32_t w;
                     memcpy(&w, tl.payload + 4 * (size_t)(begin + k), 4);
                     r = w >> 16;
-                    h = (uint16_t)w;
+                    x = wl_half_to_float((uint16_t)w);
                 }
                 size_t row = (size_t)t * v.meta.tile_rows + r;
-                out->deq[row * out->N + col] = wl_half_to_float(h);
+                out->deq[row * out->N + col] = x;
                 out->present[row * out->N + col] = 1;
             }
         }
@@ -297,13 +299,17 @@ static double frame(wl_context ctx, wl_transport t, wl_lighting l, const synth *
     return rel_l2(img, ref, 3 * s->pixels);
 }
 
-static void test_image(wl_context ctx)
+/* quant: the files' values (WL_WLT_QUANT_HALF or _BYTE); every check holds for both, the byte
+ * file's error against the unthresholded product within its own bound. */
+static void test_image(wl_context ctx, uint32_t quant)
 {
     const unsigned n = 8;
+    const int bytes8 = quant == WL_WLT_QUANT_BYTE;
+    g_quant = quant;
     synth s;
     synth_make(&s, n, 21, 13, WL_TRANSPORT_IMAGE);
     char path[600];
-    snprintf(path, sizeof path, "%s/image.wlt", dir);
+    snprintf(path, sizeof path, "%s/image%s.wlt", dir, bytes8 ? "8" : "");
     const float eps = 0.003f;
     synth_write(ctx, &s, path, eps, 16, 37);
     stored st;
@@ -315,6 +321,7 @@ static void test_image(wl_context ctx)
     info.size = sizeof info;
     CHECK_OK(ctx, wl_transport_get_info(t, &info));
     CHECK(info.rows == s.rows && info.pixels == s.pixels && info.nnz == st.nnz);
+    CHECK(info.quantization == (bytes8 ? WL_QUANT_BYTE : WL_QUANT_HALF));
     CHECK(info.pixels_with_rows == s.pixels - 2 * s.height);
     CHECK(info.nnz < (uint64_t)s.rows * s.N); /* the threshold dropped something */
 
@@ -349,9 +356,10 @@ static void test_image(wl_context ctx)
     frame(ctx, t, l, &s, &st, s.N, 1, img, full);
     exact_frame(&s, env, s.bg, exact);
     double err_all = rel_l2(img, exact, vals);
-    printf("image error at k = N vs the unthresholded product: %.3g (threshold %g)\n", err_all,
-           (double)eps);
-    CHECK(err_all <= eps);
+    printf("%s: image error at k = N vs the unthresholded product: %.3g (threshold %g)\n",
+           bytes8 ? "8-bit" : "16-bit", err_all, (double)eps);
+    /* a byte's step is 1/254 of its slab's largest value: at most 0.4% of it per entry */
+    CHECK(err_all <= (bytes8 ? eps + 0.004 : eps));
     /* pixels without rows show the background; the all-zero row (coverage 1) is black */
     for (unsigned y = 0; y < s.height; y++)
         for (unsigned c = 0; c < 3; c++) {
@@ -420,23 +428,28 @@ static void test_image(wl_context ctx)
             }
         CHECK(straddle > 0);
         char path13[640];
-        snprintf(path13, sizeof path13, "%s/image13.wlt", dir);
+        snprintf(path13, sizeof path13, "%s/image13%s.wlt", dir, bytes8 ? "8" : "");
         synth_write(ctx, &s, path13, eps, 13, 37);
         stored st13;
         stored_read(path13, &st13);
+        /* bytes: other tiles make other slab scales, so the 13-row file is compared with itself
+         * (loaded with the default fusion) */
+        wl_transport t13 = NULL;
+        CHECK_OK(ctx, wl_transport_load(ctx, path13, &t13));
         for (int fuse = 0; fuse < 2; fuse++)
             for (int tiles13 = 0; tiles13 < 2; tiles13++) {
                 setenv("WAVELIGHT_RELIGHT_FUSE", fuse ? "1" : "0", 1);
-                wl_transport t2 = NULL;
+                wl_transport t2 = NULL, base = bytes8 && tiles13 ? t13 : t;
+                const stored *sb = bytes8 && tiles13 ? &st13 : &st;
                 CHECK_OK(ctx, wl_transport_load(ctx, tiles13 ? path13 : path, &t2));
                 for (size_t q = 0; q < 2; q++)
                     for (size_t kern = 0; kern < 2; kern++) {
                         setenv("WAVELIGHT_RELIGHT_KERNEL", kernels[kern], 1);
                         setenv("WAVELIGHT_LOCAL_SIZE", sizes[kern ? 2 : 1], 1);
-                        frame(ctx, t, l, &s, &st, kk[q], 1, img, ref);
+                        frame(ctx, base, l, &s, sb, kk[q], 1, img, ref);
                         frame(ctx, t2, l, &s, tiles13 ? &st13 : &st, kk[q], 1, img2, ref);
                         CHECK(memcmp(img, img2, vals * sizeof *img) == 0);
-                        frame(ctx, t, l, &s, &st, kk[q], 0, img, ref); /* no background */
+                        frame(ctx, base, l, &s, sb, kk[q], 0, img, ref); /* no background */
                         frame(ctx, t2, l, &s, tiles13 ? &st13 : &st, kk[q], 0, img2, ref);
                         CHECK(memcmp(img, img2, vals * sizeof *img) == 0);
                     }
@@ -445,6 +458,7 @@ static void test_image(wl_context ctx)
                 wl_transport_release(t2);
             }
         unsetenv("WAVELIGHT_RELIGHT_FUSE");
+        wl_transport_release(t13);
         stored_free(&st13);
         frame(ctx, t, l, &s, &st, kk[1], 1, img, ref); /* the frame the next check repeats */
     }
@@ -479,6 +493,7 @@ static void test_image(wl_context ctx)
     free(exact);
     stored_free(&st);
     synth_free(&s);
+    g_quant = 0;
 }
 
 /* The thresholding budget on rows like real transport: the image error at k = N against the
@@ -498,10 +513,15 @@ static void test_threshold_budget(wl_context ctx)
     double *exact = malloc(vals * sizeof *exact);
     exact_frame(&s, env, NULL, exact);
     const float eps[] = {0.0f, 0.001f, 0.002f, 0.003f, WL_WLT_DEFAULT_THRESHOLD, 0.03f, 0.1f};
-    for (size_t i = 0; i < sizeof eps / sizeof eps[0]; i++) {
+    double err16[2] = {0, 0}; /* at eps 0 and the default, half and byte files */
+    double err8[2] = {0, 0};
+    for (size_t i = 0; i < 2 * sizeof eps / sizeof eps[0]; i++) {
+        const size_t ie = i % (sizeof eps / sizeof eps[0]);
+        const int bytes8 = i >= sizeof eps / sizeof eps[0];
+        g_quant = bytes8 ? WL_WLT_QUANT_BYTE : WL_WLT_QUANT_HALF;
         char path[600];
         snprintf(path, sizeof path, "%s/budget.wlt", dir);
-        synth_write(ctx, &s, path, eps[i], 64, 64);
+        synth_write(ctx, &s, path, eps[ie], 64, 64);
         wl_transport t = NULL;
         CHECK_OK(ctx, wl_transport_load(ctx, path, &t));
         wl_transport_info info;
@@ -510,12 +530,24 @@ static void test_threshold_budget(wl_context ctx)
         CHECK_OK(ctx, wl_transport_get_info(t, &info));
         CHECK_OK(ctx, wl_relight(t, l, NULL, img, NULL));
         double e = rel_l2(img, exact, vals);
-        printf("threshold %g: %.1f%% of coefficients kept, image error %.3g\n", (double)eps[i],
-               100.0 * (double)info.nnz / ((double)info.rows * s.N), e);
-        CHECK(e <= eps[i] + 1e-3); /* + the half quantization */
-        if (eps[i] == WL_WLT_DEFAULT_THRESHOLD) CHECK(e < 1e-3);
+        printf("%s, threshold %g: %.1f%% of coefficients kept, image error %.3g, %llu bytes\n",
+               bytes8 ? "8-bit" : "16-bit", (double)eps[ie],
+               100.0 * (double)info.nnz / ((double)info.rows * s.N), e,
+               (unsigned long long)info.bytes);
+        CHECK(e <= eps[ie] + (bytes8 ? 3e-3 : 1e-3)); /* + the quantization */
+        if (eps[ie] == 0.0f) (bytes8 ? err8 : err16)[0] = e;
+        if (eps[ie] == WL_WLT_DEFAULT_THRESHOLD) {
+            (bytes8 ? err8 : err16)[1] = e;
+            if (!bytes8) CHECK(e < 1e-3);
+        }
         wl_transport_release(t);
     }
+    g_quant = 0;
+    /* bytes add an error of their own (docs/TRANSPORT.md, "Quantization", has the figures),
+     * within 3x the default threshold's */
+    printf("quantization error alone (threshold 0): 16-bit %.3g, 8-bit %.3g; at the default "
+           "threshold %.3g and %.3g\n", err16[0], err8[0], err16[1], err8[1]);
+    CHECK(err8[0] > err16[0] && err8[0] < 3 * err16[1] && err8[1] < 3 * err16[1]);
     wl_lighting_release(l);
     wl_cubemap_release(env);
     free(img);
@@ -602,11 +634,14 @@ static void test_split(wl_context ctx)
             case 9: keep = lr == 7; break;                  /* one entry: sparse */
             case 17: keep = lr % 2 == 0; break;             /* half the rows: dense */
             case 40: keep = lr >= (t1 ? 9u : 29u); break;   /* the last rows: dense */
+            case 23: keep = lr < (t1 ? 4u : 11u); break;    /* one more, one tiny: dense in */
+                                                            /* halves, sparse in bytes */
             default: keep = wl_test_rand(&seed) < 0.05;     /* scattered: sparse */
             }
             if (!keep) continue;
             idx[at] = j;
             val[at] = wl_half_from_float((float)(wl_test_rand(&seed) * 2 - 1) + 0.001f);
+            if (j == 23) val[at] = wl_half_from_float(lr == 0 ? 1e-3f : 0.5f + 0.01f * (float)lr);
             at++;
             nnz[r]++;
         }
@@ -618,10 +653,14 @@ static void test_split(wl_context ctx)
     size_t vals = 3 * s.pixels;
     float *img = malloc(vals * sizeof *img), *img0 = malloc(2 * vals * sizeof *img0);
     double *ref = malloc(vals * sizeof *ref);
-    const unsigned divisors[] = {4, 1, 2, 256};
+    /* halves, then bytes: D = 1 stores no slabs, so its byte file must give the half file's bits;
+     * with slabs the bytes are other values, so each byte file is compared with itself */
+    const unsigned divisors[] = {4, 1, 2, 256, 4, 1, 256};
+    float *img1 = malloc(2 * vals * sizeof *img1); /* the half file's at D = 1 */
     for (size_t d = 0; d < sizeof divisors / sizeof divisors[0]; d++) {
+        const int bytes8 = d >= 4;
         char path[600];
-        snprintf(path, sizeof path, "%s/split_%u.wlt", dir, divisors[d]);
+        snprintf(path, sizeof path, "%s/split_%u%s.wlt", dir, divisors[d], bytes8 ? "_8" : "");
         wl_wlt_meta m;
         memset(&m, 0, sizeof m);
         m.mode = s.mode;
@@ -631,6 +670,7 @@ static void test_split(wl_context ctx)
         m.tile_rows = R;
         m.chunk_rows = 64;
         m.dense_divisor = divisors[d];
+        m.quantization = bytes8 ? WL_WLT_QUANT_BYTE : WL_WLT_QUANT_HALF;
         wl_wlt_writer w = NULL;
         CHECK_OK(ctx, wl_wlt_writer_open(ctx, path, &m, 0, &w, NULL));
         wl_wlt_chunk c = {s.rows, s.info, scale, nnz, idx, val, imp};
@@ -648,7 +688,7 @@ static void test_split(wl_context ctx)
             wl_wlt_view v;
             wl_io_error e;
             CHECK(wl_wlt_parse(b, size, &v, &e) == WL_OK);
-            CHECK(v.tiles == 2 && v.nnz == at);
+            CHECK(v.tiles == 2 && (bytes8 ? v.nnz < at : v.nnz == at)); /* bytes drop zeros */
             for (uint32_t t = 0; t < 2; t++) {
                 wl_wlt_tile tl;
                 wl_wlt_tile_get(&v, t, &tl);
@@ -659,6 +699,17 @@ static void test_split(wl_context ctx)
                     if (col == 0 || col == 6 || col == 17 || col == 40) CHECK(dense);
                     if (col == 5 || col == 9) CHECK(!dense);
                     if (col == 5) CHECK(en - bg == (t ? 3u : 10u));
+                    /* the tiny entry's byte is 0, so the rule counts one fewer */
+                    if (col == 23) CHECK(dense == !bytes8);
+                    if (col == 0 && bytes8) { /* the slab's largest value is +-127 x scale */
+                        double mx = 0, sc = 0;
+                        for (uint32_t r = 0; r < tl.rows; r++)
+                            mx = fmax(mx, fabs(wl_wlt_slab_value(&tl, bg, en, r)));
+                        float fs;
+                        memcpy(&fs, tl.payload + 4 * (size_t)bg, 4);
+                        sc = fs;
+                        CHECK(mx == 127.0 * sc);
+                    }
                 }
             }
             free(b);
@@ -676,9 +727,12 @@ static void test_split(wl_context ctx)
                     setenv("WAVELIGHT_RELIGHT_KERNEL", kern ? "rows" : "chunks", 1);
                     setenv("WAVELIGHT_LOCAL_SIZE", kern ? "64" : "3", 1);
                     frame(ctx, t, l, &s, &st, ks[q], 1, img, ref);
-                    if (d == 0 && kern == 0 && rank == 0)
+                    if ((d == 0 || (bytes8 && divisors[d] != 1)) && kern == 0 && rank == 0)
                         memcpy(img0 + q * vals, img, vals * sizeof *img);
+                    else if (bytes8 && divisors[d] == 1)
+                        CHECK(memcmp(img1 + q * vals, img, vals * sizeof *img) == 0);
                     else CHECK(memcmp(img0 + q * vals, img, vals * sizeof *img) == 0);
+                    if (!bytes8 && divisors[d] == 1) memcpy(img1 + q * vals, img, vals * sizeof *img);
                 }
             }
         }
@@ -694,6 +748,7 @@ static void test_split(wl_context ctx)
     wl_cubemap_release(env);
     free(img);
     free(img0);
+    free(img1);
     free(ref);
     free(scale);
     free(nnz);
@@ -712,7 +767,8 @@ int main(void)
     if (system(cmd) != 0) return 1;
     unsetenv("WAVELIGHT_LOCAL_SIZE");
     wl_context ctx = wl_test_context();
-    test_image(ctx);
+    test_image(ctx, WL_WLT_QUANT_HALF);
+    test_image(ctx, WL_WLT_QUANT_BYTE);
     test_vertex(ctx);
     test_split(ctx);
     test_threshold_budget(ctx);

@@ -1,8 +1,11 @@
-/* Private tool for layout measurements: writes the coefficients of a .wlt again, unchanged, with
- * another dense-slab divisor D and/or tile size (docs/TRANSPORT.md, "File layout"), through the
- * journal, one source tile in memory at a time. The result relights to the same image (the slab
- * rule and tiling change no bit) and can be timed with `relight bench` against the original.
- * usage: wlt_retile IN.wlt OUT.wlt DIVISOR [TILE_ROWS] */
+/* Private tool for layout measurements: writes the coefficients of a .wlt again with another
+ * dense-slab divisor D, tile size and/or value width (docs/TRANSPORT.md, "File layout"), through
+ * the journal, one source tile in memory at a time. Between files of the same width the result
+ * relights to the same image (the slab rule and tiling change no bit) and can be timed with
+ * `relight bench` against the original; BITS 8 quantizes the dense slabs to bytes (as
+ * `relight precompute --bits 8` does), BITS 16 turns a byte file's slabs back into halves.
+ * usage: wlt_retile IN.wlt OUT.wlt DIVISOR [TILE_ROWS [BITS [HALF_BAND]]]  (TILE_ROWS 0: keep;
+ * BITS 8 | 16, default the input's; HALF_BAND: a byte file's corner kept in halves, default 0) */
 #define _POSIX_C_SOURCE 200809L
 #include <fcntl.h>
 #include <stdio.h>
@@ -23,9 +26,13 @@ static int fail(const char *what, const char *detail)
 
 int main(int argc, char **argv)
 {
-    if (argc < 4) return fail("usage: wlt_retile IN.wlt OUT.wlt DIVISOR [TILE_ROWS]", NULL);
+    if (argc < 4)
+        return fail("usage: wlt_retile IN.wlt OUT.wlt DIVISOR [TILE_ROWS [BITS [HALF_BAND]]]", NULL);
     const char *in = argv[1], *out = argv[2];
     unsigned divisor = (unsigned)atoi(argv[3]), tile_rows = argc > 4 ? (unsigned)atoi(argv[4]) : 0;
+    unsigned bits = argc > 5 ? (unsigned)atoi(argv[5]) : 0;
+    unsigned half_band = argc > 6 ? (unsigned)atoi(argv[6]) : 0;
+    if (bits != 0 && bits != 8 && bits != 16) return fail("BITS must be 8 or 16", argv[5]);
     int fd = open(in, O_RDONLY);
     struct stat st;
     if (fd < 0 || fstat(fd, &st) != 0) return fail(in, "cannot open");
@@ -38,6 +45,8 @@ int main(int argc, char **argv)
 
     wl_wlt_meta m = v.meta;
     m.dense_divisor = divisor;
+    if (bits) m.quantization = bits == 8 ? WL_WLT_QUANT_BYTE : WL_WLT_QUANT_HALF;
+    m.half_band = m.quantization == WL_WLT_QUANT_BYTE ? half_band : 0;
     if (tile_rows) m.tile_rows = tile_rows;
     /* One journal chunk per source tile: every chunk but the last has exactly chunk_rows rows. */
     m.chunk_rows = v.meta.tile_rows;
@@ -78,10 +87,8 @@ int main(int argc, char **argv)
                 int dense = wl_wlt_tile_column(&tl, c, &col, &b, &en);
                 for (uint32_t k = 0; k < (dense ? tl.rows : en - b); k++) {
                     uint32_t r = k, h;
-                    if (dense) {
-                        uint16_t h16;
-                        memcpy(&h16, tl.payload + 4 * (size_t)b + 2 * k, 2);
-                        h = h16;
+                    if (dense) { /* a half, or a byte's value q x scale rounded to a half */
+                        h = wl_half_from_float((float)wl_wlt_slab_value(&tl, b, en, k));
                     } else {
                         uint32_t w = wl_get32(tl.payload, 4 * ((size_t)b + k));
                         r = w >> 16;
@@ -111,7 +118,8 @@ int main(int argc, char **argv)
     }
     fprintf(stderr, "\n");
     if (wl_wlt_journal_finish(j, &e) != WL_OK) return fail(out, e.message);
-    printf("%s: %u tiles of %u rows re-written as %s with divisor %u, tiles of %u rows\n", in, v.tiles,
-           v.meta.tile_rows, out, divisor, m.tile_rows ? m.tile_rows : v.meta.tile_rows);
+    printf("%s: %u tiles of %u rows re-written as %s with divisor %u, tiles of %u rows, %s values\n",
+           in, v.tiles, v.meta.tile_rows, out, divisor, m.tile_rows ? m.tile_rows : v.meta.tile_rows,
+           m.quantization == WL_WLT_QUANT_BYTE ? "8-bit" : "16-bit");
     return 0;
 }

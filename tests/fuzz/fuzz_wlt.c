@@ -5,6 +5,8 @@
 #include "container_edit.h"
 #include "formats/wlt.h"
 
+#include <math.h>
+
 
 
 /* The kernel's reads for a k = 6 n^2 frame, on the host, so a sanitizer sees any overrun:
@@ -20,12 +22,20 @@ static uint64_t walk(const wl_wlt_view *v)
             uint32_t col, begin, end;
             int dense = wl_wlt_tile_column(&tl, c, &col, &begin, &end);
             if (dense) {
-                if (2 * (end - begin) != tl.slab_halves) __builtin_trap();
+                const uint32_t words = end - begin;
+                if (words != wl_wlt_slab_words(tl.rows, 0) &&
+                    (tl.quantization != WL_WLT_QUANT_BYTE || words != wl_wlt_slab_words(tl.rows, 1)))
+                    __builtin_trap();
+                for (uint32_t k = 0; k < words; k++) { /* every word, a byte slab's scale too */
+                    uint32_t w;
+                    memcpy(&w, tl.payload + 4 * ((size_t)begin + k), 4);
+                    sum += w;
+                }
                 for (uint32_t r = 0; r < tl.slab_halves; r++) {
-                    uint16_t h;
-                    memcpy(&h, tl.payload + 4 * (size_t)begin + 2 * (size_t)r, 2);
-                    if (h && t * R + r >= v->rows) __builtin_trap();
-                    sum += h + col;
+                    double x = wl_wlt_slab_value(&tl, begin, end, r);
+                    if (x != 0.0 && t * R + r >= v->rows) __builtin_trap();
+                    if (!(fabs(x) <= 65504.0)) __builtin_trap(); /* finite, in the half range */
+                    sum += (uint64_t)(x != 0.0) + col;
                 }
                 continue;
             }

@@ -542,8 +542,8 @@ typedef struct wl_precompute_options {
     void *rows_user;
     unsigned sh_terms;      /* (later) K = L^2 <= 1024: also project every row onto K real SH into
                                out_path + ".sh" (wl_sh_transport_load); 0: no ".sh" */
-    unsigned bits;          /* (later) 16: half values; 8: dense slabs in bytes (WL_QUANT_BYTE,
-                               docs/TRANSPORT.md); 0: the default, 16 */
+    unsigned bits;          /* (later) 16: half values; 8: dense slabs in bytes but each face's
+                               coarsest 4 x 4 (WL_QUANT_BYTE, docs/TRANSPORT.md); 0: 8 */
 } wl_precompute_options;
 
 #define WL_PRECOMPUTE_OPTIONS_DEFAULT \

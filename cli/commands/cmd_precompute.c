@@ -36,11 +36,13 @@ int cmd_precompute(int argc, char **argv)
                    "Traces the transport of SCENE (Mitsuba 3 XML) with Embree: image mode (the\n"
                    "scene's camera, S x S samples per pixel, diffuse and roughconductor) or vertex\n"
                    "mode (one row per mesh vertex, diffuse). Writes T.wlt and T.wlt.miss (image)\n"
-                   "or T.wlt.ply (vertex). Defaults: --cube 32 --samples 1 --threshold 0.0015 (docs/TRANSPORT.md).\n"
+                   "or T.wlt.ply (vertex). Defaults: --cube 32 --samples 1 --threshold 0.0015 --bits 8\n"
+                   "(docs/TRANSPORT.md).\n"
                    "--sh K also projects every row onto K = L^2 spherical harmonics (K <= 1024) into\n"
                    "T.wlt.sh, the SH baseline (wl_relight_sh).\n"
-                   "--bits 8 stores the dense slabs as bytes with a scale per slab, --bits 16 as\n"
-                   "half floats (the default; docs/TRANSPORT.md, \"Quantization\").\n"
+                   "--bits 8 (the default) stores the dense slabs as bytes with a scale per slab\n"
+                   "(each face's coarsest 4 x 4 terms as half floats), --bits 16 all as half\n"
+                   "floats (docs/TRANSPORT.md, \"Quantization\").\n"
                    "Ctrl-C stops after the current chunk; --resume continues.\n",
                    USAGE);
             rc = CLI_OK;

@@ -28,7 +28,13 @@ extern "C" {
 /* Dense slabs: one f32 slab scale s, then a signed byte q per row (value q x s, |q| <= 127,
  * s = the slab's largest |half value| / 127); sparse columns as in WL_WLT_QUANT_HALF (--bits 8). */
 #define WL_WLT_QUANT_BYTE 2
+/* The journal's default (files that tools and tests write). The precompute's is bytes
+ * (WL_WLT_PRECOMPUTE_QUANT), since the error they add (docs/TRANSPORT.md, "8-bit slabs") stays
+ * under the threshold's, with each face's 4 x 4 corner (the scaling coefficient and band sizes
+ * 1, 2) in halves: those carry the most light and most of the bytes' error. */
 #define WL_WLT_DEFAULT_QUANT WL_WLT_QUANT_HALF
+#define WL_WLT_PRECOMPUTE_QUANT WL_WLT_QUANT_BYTE
+#define WL_WLT_DEFAULT_HALF_BAND 4
 #define WL_WLT_PATH_MAX 256
 /* A tile's column is stored densely (a slab of halves, one per row) when its entries x D exceed
  * the tile's rows, sparse (packed row << 16 | half words) otherwise; D = 1 never makes a slab.

@@ -597,7 +597,9 @@ static void fill_meta(const job *jb, const wl_precompute_options *o, uint64_t ha
     m->threshold = (float)o->threshold;
     m->quantization = o->bits == 8    ? WL_WLT_QUANT_BYTE
                       : o->bits == 16 ? WL_WLT_QUANT_HALF
-                                      : WL_WLT_DEFAULT_QUANT;
+                                      : WL_WLT_PRECOMPUTE_QUANT;
+    if (m->quantization == WL_WLT_QUANT_BYTE)
+        m->half_band = jb->n < WL_WLT_DEFAULT_HALF_BAND ? jb->n : WL_WLT_DEFAULT_HALF_BAND;
     m->job_hash = hash;
     memcpy(m->camera_to_world, s->camera.to_world, sizeof m->camera_to_world);
     m->fov_x = s->camera.fov_x;

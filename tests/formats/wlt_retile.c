@@ -5,7 +5,8 @@
  * `relight bench` against the original; BITS 8 quantizes the dense slabs to bytes (as
  * `relight precompute --bits 8` does), BITS 16 turns a byte file's slabs back into halves.
  * usage: wlt_retile IN.wlt OUT.wlt DIVISOR [TILE_ROWS [BITS [HALF_BAND]]]  (TILE_ROWS 0: keep;
- * BITS 8 | 16, default the input's; HALF_BAND: a byte file's corner kept in halves, default 0) */
+ * BITS 8 | 16, default the input's; HALF_BAND: a byte file's corner kept in halves, default
+ * WL_WLT_DEFAULT_HALF_BAND, as the precompute) */
 #define _POSIX_C_SOURCE 200809L
 #include <fcntl.h>
 #include <stdio.h>
@@ -31,7 +32,7 @@ int main(int argc, char **argv)
     const char *in = argv[1], *out = argv[2];
     unsigned divisor = (unsigned)atoi(argv[3]), tile_rows = argc > 4 ? (unsigned)atoi(argv[4]) : 0;
     unsigned bits = argc > 5 ? (unsigned)atoi(argv[5]) : 0;
-    unsigned half_band = argc > 6 ? (unsigned)atoi(argv[6]) : 0;
+    unsigned half_band = argc > 6 ? (unsigned)atoi(argv[6]) : WL_WLT_DEFAULT_HALF_BAND;
     if (bits != 0 && bits != 8 && bits != 16) return fail("BITS must be 8 or 16", argv[5]);
     int fd = open(in, O_RDONLY);
     struct stat st;
@@ -46,6 +47,7 @@ int main(int argc, char **argv)
     wl_wlt_meta m = v.meta;
     m.dense_divisor = divisor;
     if (bits) m.quantization = bits == 8 ? WL_WLT_QUANT_BYTE : WL_WLT_QUANT_HALF;
+    if (half_band > m.n) half_band = m.n;
     m.half_band = m.quantization == WL_WLT_QUANT_BYTE ? half_band : 0;
     if (tile_rows) m.tile_rows = tile_rows;
     /* One journal chunk per source tile: every chunk but the last has exactly chunk_rows rows. */

@@ -551,9 +551,9 @@ int sweep_run(sweep_state *s, const sweep_plan *plan, const char *env_name, cons
     const wl_transport_info *info = &s->fi->info;
     unsigned reps = s->reps;
     if (table) {
-        fprintf(table, "%-10s %6s %9s %9s %9s %9s %12s %12s %12s %8s %6s %9s", "select", "terms", "frame_ms",
-                "transf_ms", "select_ms", "relight_ms", "image_l2", "lighting_l2", "nnz_touched", "GB/s", "triad",
-                "dense/x");
+        fprintf(table, "%-10s %6s %9s %9s %9s %9s %12s %12s %12s %8s %8s %6s %9s", "select", "terms",
+                "frame_ms", "transf_ms", "select_ms", "relight_ms", "image_l2", "lighting_l2", "nnz_touched",
+                "MB", "GB/s", "triad", "dense/x");
         fprintf(table, reference ? " %12s\n" : "\n", "image_l2_ref");
     }
     for (size_t mi = 0; mi < plan->method_count; mi++) {
@@ -585,9 +585,10 @@ int sweep_run(sweep_state *s, const sweep_plan *plan, const char *env_name, cons
             row.image_rel_l2 = cli_image_rel_l2(s->img, s->all, s->pixels * 3);
             row.image_rel_l2_ref = reference ? cli_image_rel_l2(s->img, reference, s->pixels * 3) : NAN;
             if (table) {
-                fprintf(table, "%-10s %6zu %9.3f %9.3f %9.3f %9.3f %12.4g %12.4g %12llu %8.2f", row.method,
+                fprintf(table, "%-10s %6zu %9.3f %9.3f %9.3f %9.3f %12.4g %12.4g %12llu %8.2f %8.2f", row.method,
                         row.terms, row.frame_ms, row.transform_ms, row.select_ms, row.relight_ms, row.image_rel_l2,
-                        row.lighting_rel_l2, (unsigned long long)row.nnz_touched, row.relight_gbps);
+                        row.lighting_rel_l2, (unsigned long long)row.nnz_touched,
+                        (double)st.bytes_streamed * 1e-6, row.relight_gbps);
                 if (s->triad_gbps > 0) fprintf(table, " %5.0f%%", 100.0 * row.relight_gbps / s->triad_gbps);
                 else fprintf(table, " %6s", "-");
                 fprintf(table, " %9.0f", row.dense_ratio);

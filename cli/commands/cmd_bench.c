@@ -122,6 +122,8 @@ int cmd_bench(int argc, char **argv)
         fputs(SWEEP_CSV_HEADER, csv);
     }
     if (sweep_run(&sw, &plan, sweep_base_name(envp), ref, stdout, csv) != CLI_OK) goto done;
+    printf("MB: the bytes one frame's product streams (the selected columns' slabs, sparse entries and\n"
+           "descriptors as the file holds them, and the rows' factors and sums), in 10^6 bytes.\n");
     printf("relight_gbps: bytes the product streamed (dense slabs, sparse entries, matched column descriptors,\n"
            "row factors and sums; docs/TRANSPORT.md) over the product kernel's median time; triad: that as a share\n"
            "of the triad's %.2f GB/s measured above;\n"

@@ -114,6 +114,8 @@ typedef struct stored {
     double *cov;
     uint64_t nnz;
     size_t dense_columns;
+    uint32_t tiles, tile_rows;
+    uint32_t *words; /* tiles x N: a column's payload words in the tile + 1; 0 = not stored */
 } stored;
 
 static void stored_read(const char *path, stored *out)
@@ -137,6 +139,9 @@ static void stored_read(const char *path, stored *out)
     out->present = calloc(out->rows * out->N + 1, 1);
     out->factor = malloc((out->rows * 3 + 1) * sizeof *out->factor);
     out->cov = malloc((out->rows + 1) * sizeof *out->cov);
+    out->tiles = v.tiles;
+    out->tile_rows = v.meta.tile_rows;
+    out->words = calloc((size_t)v.tiles * out->N + 1, sizeof *out->words);
     for (size_t r = 0; r < out->rows; r++) {
         float a[3], cov, sc;
         memcpy(a, v.rows_data + 24 * r + 4, 12);
@@ -153,6 +158,7 @@ static void stored_read(const char *path, stored *out)
             uint32_t col, begin, end;
             int dense = wl_wlt_tile_column(&tl, c, &col, &begin, &end);
             out->dense_columns += dense;
+            out->words[(size_t)t * out->N + col] = end - begin + 1;
             for (uint32_t k = 0; k < (dense ? tl.rows : end - begin); k++) {
                 uint32_t r = k;
                 double x;
@@ -175,6 +181,7 @@ static void stored_read(const char *path, stored *out)
 
 static void stored_free(stored *s)
 {
+    free(s->words);
     free(s->deq);
     free(s->present);
     free(s->factor);
@@ -286,6 +293,16 @@ static double frame(wl_context ctx, wl_transport t, wl_lighting l, const synth *
     reference_frame(s, st, &sl, with_bg ? s->bg : NULL, ref, bound, &touched);
     CHECK(stats.terms == sl.count);
     CHECK(stats.nnz_touched == touched);
+    /* the payload a frame streams is what the selected columns hold in the file: their slabs or
+     * entries and their descriptors */
+    uint64_t payload = 0, lists = 0, rows_bytes = 0, want = 0;
+    wl_transport_streamed(t, &payload, &lists, &rows_bytes);
+    for (uint32_t tt = 0; tt < st->tiles; tt++)
+        for (size_t i = 0; i < sl.count; i++) {
+            uint32_t w = st->words[(size_t)tt * st->N + sl.index[i]];
+            if (w) want += 4ull * (w - 1) + 4;
+        }
+    CHECK(payload == want && stats.bytes_streamed == payload + rows_bytes);
     int bad = 0;
     for (size_t i = 0; i < 3 * s->pixels; i++)
         if (!(fabs(img[i] - ref[i]) <= 2e-6 * bound[i] + 1e-30)) {

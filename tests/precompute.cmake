@@ -35,5 +35,7 @@ wl_add_cli_test(cli_precompute_rgb_fresnel LABELS precompute e2e
   EXPECT_ERR "material \"gold\".*does not factor")
 wl_add_cli_test(cli_precompute_bad_cube LABELS precompute e2e
   COMMAND precompute ${_e2e}/plane.xml -o x.wlt --cube 3 EXPECT_RC 2 EXPECT_ERR "--cube wants")
+wl_add_cli_test(cli_precompute_bad_bits LABELS precompute e2e
+  COMMAND precompute ${_e2e}/plane.xml -o x.wlt --bits 4 EXPECT_RC 2 EXPECT_ERR "--bits wants 8 or 16")
 wl_add_cli_test(cli_reference_bad_cube LABELS precompute e2e
   COMMAND reference ${_e2e}/plane.xml -o x.exr --cube 0 EXPECT_RC 2 EXPECT_ERR "--cube wants")

@@ -165,6 +165,8 @@ static void test_constant_plane(void)
     CHECK(file && wl_wlt_parse(file, bytes, &v, &err) == WL_OK);
     if (file && err.code == WL_OK) {
         CHECK(v.rows == 64 && v.meta.n == n && v.meta.width == 8 && v.meta.mode == WL_TRANSPORT_IMAGE);
+        /* 8 bits by default, each face's 4 x 4 corner in halves */
+        CHECK(v.quantization == WL_WLT_QUANT_BYTE && v.meta.half_band == 4);
         for (size_t r = 0; r < v.rows; r++) {
             float cov, alb;
             uint32_t pix;
@@ -177,6 +179,25 @@ static void test_constant_plane(void)
         fprintf(stderr, "parse: %s\n", err.message);
     }
     free(file);
+    /* --bits 16: halves only, the same rows and coefficients' positions; other widths refused */
+    {
+        char out16[1300];
+        tmp_path(out16, sizeof out16, "plane16.wlt");
+        capture c16;
+        wl_precompute_options o16 = opts(WL_TRANSPORT_IMAGE, n, S, &c16);
+        o16.bits = 16;
+        CHECK_OK(ctx, wl_precompute(s, out16, &o16, NULL));
+        uint8_t *f16 = wl_test_read_file(out16, &bytes);
+        wl_wlt_view v16;
+        CHECK(f16 && wl_wlt_parse(f16, bytes, &v16, &err) == WL_OK);
+        if (f16 && err.code == WL_OK)
+            CHECK(v16.quantization == WL_WLT_QUANT_HALF && v16.meta.half_band == 0 && v16.rows == 64);
+        free(f16);
+        capture_free(&c16);
+        o16.bits = 7;
+        CHECK_ERR(ctx, wl_precompute(s, out16, &o16, NULL), WL_ERROR_INVALID_ARGUMENT);
+        CHECK(strstr(wl_last_error_message(ctx), "bits 7") != NULL);
+    }
 
     float img[64 * 3];
     wl_reference_options ro = WL_REFERENCE_OPTIONS_DEFAULT;

@@ -16,7 +16,8 @@ endif()
 e2e_relight(render ${DATA}/T${S}.wlt ${envarg} --terms all -o all.exr)
 e2e_relight(reference ${scene} ${envarg} --cube 16 --samples ${S} -o ref.exr)
 if(S EQUAL 1)
-  # measured 8.8e-5 (1.3e-5 for the means); 7.0e-5 of it is the half quantization (threshold 0)
+  # measured 3.4e-4 with the default 8-bit slabs (1.4e-5 for the means); at --bits 16 8.8e-5
+  # (1.3e-5), 7.0e-5 of it the half quantization (threshold 0)
   e2e_diff(d all.exr ref.exr --max-rel-l2 1e-3 --max-mean-rel 2e-4)
 else()
   # measured 2.3e-3 (1.8e-4 for the means), the same with threshold 0: all of it is the

@@ -42,7 +42,7 @@ int cmd_precompute(int argc, char **argv)
                    "T.wlt.sh, the SH baseline (wl_relight_sh).\n"
                    "--bits 8 (the default) stores the dense slabs as bytes with a scale per slab\n"
                    "(each face's coarsest 4 x 4 terms as half floats), --bits 16 all as half\n"
-                   "floats (docs/TRANSPORT.md, \"Quantization\").\n"
+                   "floats (docs/TRANSPORT.md, \"8-bit slabs\").\n"
                    "Ctrl-C stops after the current chunk; --resume continues.\n",
                    USAGE);
             rc = CLI_OK;

@@ -12,6 +12,7 @@ set(WL_KERNEL_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/core/diag.cl
   ${CMAKE_CURRENT_SOURCE_DIR}/double_product/sparse_product.cl
   ${CMAKE_CURRENT_SOURCE_DIR}/sphere/sh.cl
+  ${CMAKE_CURRENT_SOURCE_DIR}/triple_product/triple.cl
 )
 set(WL_KERNELS_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/kernels_embedded.c)
 string(REPLACE ";" "|" _wl_prelude_arg "${WL_KERNEL_PRELUDE}")

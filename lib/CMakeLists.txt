@@ -26,6 +26,8 @@ add_library(wavelight SHARED
   double_product/product.c
   double_product/sh_transport.c
   double_product/importance.c
+  triple_product/tripling.c
+  triple_product/product.c
   ${WL_KERNELS_EMBEDDED}
 )
 add_dependencies(wavelight wl_kernels_embedded)

@@ -1,0 +1,214 @@
+/* The triple product B = sum_ijk C_ijk L_i V_j R_k in time linear in the retained terms: the
+ * double-precision host walk (the scalar reference) and the launch of its float twin,
+ * kernels/triple_product/triple.cl. Both merge the three key-sorted lists in quadtree preorder
+ * and carry each function's parent sum (its mean over the current square from coarser terms) on
+ * a stack of ancestors; docs/TRIPLE.md derives the node formula. */
+#include <math.h>
+#include <string.h>
+
+#include "triple_product/triple.h"
+
+/* Depths run 0 (the scaling function) to log2 n (band size n/2): at most log2 WL_CUBE_MAX + 1
+ * ancestors on the stack. */
+#define STACK_MAX 10
+
+static unsigned log2u(unsigned v)
+{
+    unsigned l = 0;
+    while (v > 1) {
+        v >>= 1;
+        l++;
+    }
+    return l;
+}
+
+typedef struct ref_node {
+    unsigned face, depth;
+    uint32_t morton;
+    double p[3];    /* parent sums of L, V, R at this square */
+    double pa[3];   /* the same of |coefficients|: the scale of p's rounding */
+    double c[3][3]; /* coefficients of L, V, R by type (the scaling value in [f][0] at depth 0) */
+} ref_node;
+
+static int sign_of(unsigned type, unsigned qy, unsigned qx)
+{
+    if (type == 0) return qx ? -1 : 1;
+    if (type == 1) return qy ? -1 : 1;
+    return qx == qy ? 1 : -1;
+}
+
+double wl_triple_product_ref(unsigned n, const wl_triple_sparse *l, const wl_triple_sparse *v,
+                             const wl_triple_sparse *r, wl_triple_stats *stats)
+{
+    const wl_triple_sparse *fn[3] = {l, v, r};
+    size_t at[3] = {0, 0, 0};
+    unsigned logn = log2u(n);
+    ref_node stack[STACK_MAX];
+    unsigned sp = 0;
+    double b = 0.0, abs_sum = 0.0;
+    uint64_t nodes = 0, terms = 0, pops = 0;
+    for (;;) {
+        uint32_t kmin = UINT32_MAX;
+        for (int f = 0; f < 3; f++)
+            if (at[f] < fn[f]->count && fn[f]->key[at[f]] < kmin) kmin = fn[f]->key[at[f]];
+        if (kmin == UINT32_MAX) break;
+        uint32_t node = kmin >> 2;
+        ref_node q;
+        memset(&q, 0, sizeof q);
+        q.face = kmin >> WL_TRIPLE_KEY_FACE_SHIFT;
+        q.morton = (kmin >> WL_TRIPLE_KEY_MORTON_SHIFT) & 0x3ffffu;
+        q.depth = (kmin >> 2) & 15u;
+        for (int f = 0; f < 3; f++)
+            while (at[f] < fn[f]->count && (fn[f]->key[at[f]] >> 2) == node) {
+                unsigned t = fn[f]->key[at[f]] & 3u;
+                if (t < 3) q.c[f][t] = fn[f]->value[at[f]];
+                at[f]++;
+                terms++;
+            }
+        nodes++;
+        /* The nearest ancestor present: pop what does not contain q (preorder: it contains
+         * nothing later either). */
+        while (sp > 0) {
+            const ref_node *a = &stack[sp - 1];
+            if (a->face == q.face && a->depth < q.depth) {
+                if (a->depth == 0) break;
+                unsigned ls = logn - (a->depth - 1); /* log2 of a's side */
+                if ((q.morton >> (2 * ls)) == (a->morton >> (2 * ls))) break;
+            }
+            sp--;
+            pops++;
+        }
+        if (sp > 0) {
+            const ref_node *a = &stack[sp - 1];
+            if (a->depth == 0) {
+                for (int f = 0; f < 3; f++) {
+                    q.p[f] = a->c[f][0] / n;
+                    q.pa[f] = fabs(q.p[f]);
+                }
+            } else {
+                unsigned ls = logn - (a->depth - 1);
+                unsigned qx = (q.morton >> (2 * (ls - 1))) & 1u;
+                unsigned qy = (q.morton >> (2 * (ls - 1) + 1)) & 1u;
+                double inv = 1.0 / (double)(1u << ls);
+                for (int f = 0; f < 3; f++) {
+                    double s = 0.0, sa = 0.0;
+                    for (unsigned t = 0; t < 3; t++) {
+                        s += sign_of(t, qy, qx) * a->c[f][t];
+                        sa += fabs(a->c[f][t]);
+                    }
+                    q.p[f] = a->p[f] + s * inv;
+                    q.pa[f] = a->pa[f] + sa * inv;
+                }
+            }
+        }
+        const double(*c)[3] = q.c;
+        if (q.depth == 0) { /* (a) */
+            double term = c[0][0] * c[1][0] * c[2][0] / n;
+            b += term;
+            abs_sum += fabs(term);
+        } else {
+            double inv = 1.0 / (double)(n >> (q.depth - 1));
+            /* (b): the six orders of H, V, D over L, V, R */
+            double tb = (c[0][0] * (c[1][1] * c[2][2] + c[1][2] * c[2][1]) +
+                         c[0][1] * (c[1][0] * c[2][2] + c[1][2] * c[2][0]) +
+                         c[0][2] * (c[1][0] * c[2][1] + c[1][1] * c[2][0])) * inv;
+            double ab = (fabs(c[0][0]) * (fabs(c[1][1] * c[2][2]) + fabs(c[1][2] * c[2][1])) +
+                         fabs(c[0][1]) * (fabs(c[1][0] * c[2][2]) + fabs(c[1][2] * c[2][0])) +
+                         fabs(c[0][2]) * (fabs(c[1][0] * c[2][1]) + fabs(c[1][1] * c[2][0]))) * inv;
+            /* (c): two identical functions here, the third's parent sum */
+            double tc = 0.0, ac = 0.0;
+            for (int t = 0; t < 3; t++) {
+                double x = c[0][t] * c[1][t] * q.p[2], y = c[0][t] * c[2][t] * q.p[1],
+                       z = c[1][t] * c[2][t] * q.p[0];
+                tc += x + y + z;
+                ac += fabs(c[0][t] * c[1][t]) * q.pa[2] + fabs(c[0][t] * c[2][t]) * q.pa[1] +
+                      fabs(c[1][t] * c[2][t]) * q.pa[0];
+            }
+            b += tb + tc;
+            abs_sum += ab + ac;
+        }
+        if (sp < STACK_MAX) stack[sp++] = q;
+    }
+    if (stats) {
+        stats->nodes = nodes;
+        stats->terms = terms;
+        stats->pops = pops;
+        stats->abs_sum = abs_sum;
+    }
+    return b;
+}
+
+void wl_triple_fold_solid_angle(unsigned n, double *texels)
+{
+    size_t t = 0;
+    for (unsigned f = 0; f < WL_FACES; f++)
+        for (unsigned j = 0; j < n; j++)
+            for (unsigned i = 0; i < n; i++, t++) texels[t] *= wl_cube_texel_solid_angle(n, i, j);
+}
+
+static size_t mem_size(cl_mem m)
+{
+    size_t size = 0;
+    if (m && clGetMemObjectInfo(m, CL_MEM_SIZE, sizeof size, &size, NULL) != CL_SUCCESS) size = 0;
+    return size;
+}
+
+static wl_result check_mem(wl_context ctx, const char *what, cl_mem m, size_t count, size_t elem)
+{
+    static const char fn[] = "wl_triple_product";
+    if (count == 0) return WL_OK;
+    if (!m) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: %s buffer is NULL", fn, what);
+    size_t have = mem_size(m);
+    if (count > SIZE_MAX / elem || have < count * elem)
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
+                       "%s: %s buffer holds %zu bytes, %zu entries need %zu", fn, what, have,
+                       count, count * elem);
+    return WL_OK;
+}
+
+wl_result wl_triple_product_mem(wl_context ctx, const wl_triple_device_args *a)
+{
+    static const char fn[] = "wl_triple_product";
+    if (!ctx) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "%s: ctx is NULL", fn);
+    if (!a) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: args is NULL", fn);
+    WL_CHECK(wl_check_cube_size(ctx, a->n));
+    if (a->vertices == 0) return WL_OK;
+    if (a->slices == 0)
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: %zu vertices but no BRDF slice", fn,
+                       a->vertices);
+    if (a->vertices >= UINT32_MAX || a->slices >= UINT32_MAX || a->light_count >= UINT32_MAX)
+        return wl_fail(ctx, WL_ERROR_UNSUPPORTED,
+                       "%s: %zu vertices, %zu slices or %zu lighting terms exceed 32-bit indices",
+                       fn, a->vertices, a->slices, a->light_count);
+    WL_CHECK(check_mem(ctx, "light_key", a->light_key, a->light_count, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, "light_value", a->light_value, a->light_count, sizeof(cl_float)));
+    WL_CHECK(check_mem(ctx, "slice_offset", a->slice_offset, a->slices + 1, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, "vis_offset", a->vis_offset, a->vertices + 1, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, "vertex_slice", a->vertex_slice, a->vertices, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, "out", a->out, a->vertices, sizeof(cl_float)));
+    /* The term lists' lengths bound every offset the kernel follows (it clamps to them). */
+    size_t slice_terms = a->slice_key ? mem_size(a->slice_key) / sizeof(cl_uint) : 0;
+    size_t vis_terms = a->vis_key ? mem_size(a->vis_key) / sizeof(cl_uint) : 0;
+    WL_CHECK(check_mem(ctx, "slice_value", a->slice_value, slice_terms, sizeof(cl_float)));
+    WL_CHECK(check_mem(ctx, "vis_value", a->vis_value, vis_terms, sizeof(cl_float)));
+    if (slice_terms >= UINT32_MAX || vis_terms >= UINT32_MAX)
+        return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "%s: term lists exceed 32-bit offsets", fn);
+
+    cl_kernel k;
+    static const char name[] = "wl_triple_product";
+    WL_CHECK(wl_get_kernel(ctx, "triple", name, &k));
+    cl_uint n = a->n, logn = log2u(a->n), nv = (cl_uint)a->vertices, ns = (cl_uint)a->slices,
+            nl = (cl_uint)a->light_count, st = (cl_uint)slice_terms, vt = (cl_uint)vis_terms;
+    /* OpenCL refuses NULL for a __global argument's cl_mem only on some platforms; an empty list
+     * is passed as the out buffer, which the kernel never reads for it (count 0). */
+    cl_mem lk = a->light_count ? a->light_key : a->out, lv = a->light_count ? a->light_value : a->out;
+    cl_mem sk = slice_terms ? a->slice_key : a->out, sv = slice_terms ? a->slice_value : a->out;
+    cl_mem vk = vis_terms ? a->vis_key : a->out, vv = vis_terms ? a->vis_value : a->out;
+    WL_CHECK(wl_set_args(ctx, k, name, 17, sizeof n, &n, sizeof logn, &logn, sizeof nv, &nv,
+                         sizeof ns, &ns, sizeof nl, &nl, sizeof st, &st, sizeof vt, &vt,
+                         sizeof(cl_mem), &lk, sizeof(cl_mem), &lv, sizeof(cl_mem), &a->slice_offset,
+                         sizeof(cl_mem), &sk, sizeof(cl_mem), &sv, sizeof(cl_mem), &a->vis_offset,
+                         sizeof(cl_mem), &vk, sizeof(cl_mem), &vv, sizeof(cl_mem), &a->vertex_slice,
+                         sizeof(cl_mem), &a->out));
+    return wl_launch_1d(ctx, k, a->vertices, 0);
+}

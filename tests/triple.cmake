@@ -15,3 +15,7 @@ foreach(method loopvec cbs)
     ENVIRONMENT "${_triple_env};POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl-cache-${method};POCL_WORK_GROUP_METHOD=${method}"
     LABELS "unit;triple")
 endforeach()
+
+# Private timing of the kernel on synthetic lists (not a test: no timed tests).
+add_executable(bench_triple_synthetic triple_product/bench_triple_synthetic.c)
+wl_link_internals(bench_triple_synthetic)

@@ -7,29 +7,18 @@
 #define WL_TRIPLE_STACK 10 /* depths 0 .. log2 512 */
 #define WL_TRIPLE_END 0xffffffffu
 
-static float wl_triple_sign(uint type, uint qy, uint qx)
-{
-    if (type == 0) return qx ? -1.0f : 1.0f;
-    if (type == 1) return qy ? -1.0f : 1.0f;
-    return qx == qy ? 1.0f : -1.0f;
-}
-
-/* Reads the terms of list [*at, end) that belong to node into c[0..2]; returns the terms read. */
-static uint wl_triple_take(__global const uint *key, __global const float *value, uint *at,
-                           uint end, uint node, float c[3])
-{
-    uint taken = 0;
-    while (*at < end && (key[*at] >> 2) == node) {
-        uint t = key[*at] & 3u;
-        float x = value[*at];
-        if (t == 0) c[0] = x;
-        else if (t == 1) c[1] = x;
-        else if (t == 2) c[2] = x;
-        (*at)++;
-        taken++;
+/* Reads the terms of list [*at, end) that belong to node into x0..x2 (H, V, D or the scaling
+ * value in x0); advances *at and *head (the next key, WL_TRIPLE_END past the end). */
+#define WL_TRIPLE_TAKE(keys, values, at, end, head, node, x0, x1, x2)                     \
+    while (at < end && (head >> 2) == node) {                                             \
+        uint t_ = head & 3u;                                                              \
+        float v_ = values[at];                                                            \
+        x0 = t_ == 0 ? v_ : x0;                                                           \
+        x1 = t_ == 1 ? v_ : x1;                                                           \
+        x2 = t_ == 2 ? v_ : x2;                                                           \
+        at++;                                                                             \
+        head = at < end ? keys[at] : WL_TRIPLE_END;                                       \
     }
-    return taken;
-}
 
 __kernel void wl_triple_product(uint n, uint logn, uint vertices, uint slices, uint light_count,
                                 uint slice_terms, uint vis_terms,
@@ -56,70 +45,66 @@ __kernel void wl_triple_product(uint n, uint logn, uint vertices, uint slices, u
     at[1] = min(vis_offset[v], vis_terms);
     end[1] = clamp(vis_offset[v + 1], at[1], vis_terms);
 
-    uint st_face[WL_TRIPLE_STACK], st_depth[WL_TRIPLE_STACK], st_morton[WL_TRIPLE_STACK];
-    float st_p[WL_TRIPLE_STACK][3], st_c[WL_TRIPLE_STACK][3][3];
+    /* The stack of ancestors present: node id (key >> 2), parent sums and coefficients of L, V
+     * and R (a root keeps its scaling value in the H slot and 0 elsewhere). */
+    uint st_node[WL_TRIPLE_STACK];
+    float4 st_p[WL_TRIPLE_STACK];  /* P_L, P_V, P_R */
+    float4 st_h[WL_TRIPLE_STACK], st_v[WL_TRIPLE_STACK], st_d[WL_TRIPLE_STACK];
     uint sp = 0;
     float b = 0.0f;
     float inv_n = 1.0f / (float)n;
+    uint al = at[0], el = end[0], av = at[1], ev = end[1], ar = at[2], er = end[2];
+    uint kl = al < el ? light_key[al] : WL_TRIPLE_END;
+    uint kv = av < ev ? vis_key[av] : WL_TRIPLE_END;
+    uint kr = ar < er ? slice_key[ar] : WL_TRIPLE_END;
     for (;;) {
-        uint kl = at[0] < end[0] ? light_key[at[0]] : WL_TRIPLE_END;
-        uint kv = at[1] < end[1] ? vis_key[at[1]] : WL_TRIPLE_END;
-        uint kr = at[2] < end[2] ? slice_key[at[2]] : WL_TRIPLE_END;
         uint kmin = min(min(kl, kv), kr);
         if (kmin == WL_TRIPLE_END) break;
         uint node = kmin >> 2;
-        float c[3][3] = {{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}};
-        wl_triple_take(light_key, light_value, &at[0], end[0], node, c[0]);
-        wl_triple_take(vis_key, vis_value, &at[1], end[1], node, c[1]);
-        wl_triple_take(slice_key, slice_value, &at[2], end[2], node, c[2]);
-        uint face = kmin >> 24, morton = (kmin >> 6) & 0x3ffffu, depth = (kmin >> 2) & 15u;
+        float lh = 0.0f, lv = 0.0f, ld = 0.0f, vh = 0.0f, vv = 0.0f, vd = 0.0f, rh = 0.0f,
+              rv = 0.0f, rd = 0.0f;
+        WL_TRIPLE_TAKE(light_key, light_value, al, el, kl, node, lh, lv, ld);
+        WL_TRIPLE_TAKE(vis_key, vis_value, av, ev, kv, node, vh, vv, vd);
+        WL_TRIPLE_TAKE(slice_key, slice_value, ar, er, kr, node, rh, rv, rd);
+        uint face = node >> 22, morton = (node >> 4) & 0x3ffffu, depth = node & 15u;
         if (depth > logn) continue; /* not a coefficient of this cube size */
+        float4 p = (float4)(0.0f);
         while (sp > 0) {
-            uint a = sp - 1;
-            if (st_face[a] == face && st_depth[a] < depth) {
-                if (st_depth[a] == 0) break;
-                uint ls = logn - (st_depth[a] - 1);
-                if ((morton >> (2 * ls)) == (st_morton[a] >> (2 * ls))) break;
+            uint a = st_node[sp - 1];
+            uint adepth = a & 15u;
+            if ((a >> 22) == face && adepth < depth) {
+                if (adepth == 0) {
+                    p = st_h[sp - 1] * inv_n;
+                    break;
+                }
+                uint ls = logn - (adepth - 1);
+                if ((morton >> (2 * ls)) == (((a >> 4) & 0x3ffffu) >> (2 * ls))) {
+                    uint qx = (morton >> (2 * (ls - 1))) & 1u;
+                    uint qy = (morton >> (2 * (ls - 1) + 1)) & 1u;
+                    float inv = 1.0f / (float)(1u << ls);
+                    float sh = qx ? -inv : inv, sv = qy ? -inv : inv, sd = qx == qy ? inv : -inv;
+                    p = st_p[sp - 1] + sh * st_h[sp - 1] + sv * st_v[sp - 1] + sd * st_d[sp - 1];
+                    break;
+                }
             }
             sp--;
         }
-        float p[3] = {0.0f, 0.0f, 0.0f};
-        if (sp > 0) {
-            uint a = sp - 1;
-            if (st_depth[a] == 0) {
-                for (int f = 0; f < 3; f++) p[f] = st_c[a][f][0] * inv_n;
-            } else {
-                uint ls = logn - (st_depth[a] - 1);
-                uint qx = (morton >> (2 * (ls - 1))) & 1u, qy = (morton >> (2 * (ls - 1) + 1)) & 1u;
-                float sh = wl_triple_sign(0, qy, qx), sv = wl_triple_sign(1, qy, qx),
-                      sd = wl_triple_sign(2, qy, qx);
-                float inv = 1.0f / (float)(1u << ls);
-                for (int f = 0; f < 3; f++)
-                    p[f] = st_p[a][f] +
-                           (sh * st_c[a][f][0] + sv * st_c[a][f][1] + sd * st_c[a][f][2]) * inv;
-            }
-        }
         if (depth == 0) {
-            b += c[0][0] * c[1][0] * c[2][0] * inv_n;
+            b += lh * vh * rh * inv_n;
         } else {
             float inv = 1.0f / (float)(n >> (depth - 1));
-            float tb = (c[0][0] * (c[1][1] * c[2][2] + c[1][2] * c[2][1]) +
-                        c[0][1] * (c[1][0] * c[2][2] + c[1][2] * c[2][0]) +
-                        c[0][2] * (c[1][0] * c[2][1] + c[1][1] * c[2][0])) * inv;
-            float tc = 0.0f;
-            for (int t = 0; t < 3; t++)
-                tc += c[0][t] * c[1][t] * p[2] + c[0][t] * c[2][t] * p[1] +
-                      c[1][t] * c[2][t] * p[0];
+            float tb = (lh * (vv * rd + vd * rv) + lv * (vh * rd + vd * rh) +
+                        ld * (vh * rv + vv * rh)) * inv;
+            float tc = (lh * vh + lv * vv + ld * vd) * p.z + (lh * rh + lv * rv + ld * rd) * p.y +
+                       (vh * rh + vv * rv + vd * rd) * p.x;
             b += tb + tc;
         }
         if (sp < WL_TRIPLE_STACK) {
-            st_face[sp] = face;
-            st_depth[sp] = depth;
-            st_morton[sp] = morton;
-            for (int f = 0; f < 3; f++) {
-                st_p[sp][f] = p[f];
-                for (int t = 0; t < 3; t++) st_c[sp][f][t] = c[f][t];
-            }
+            st_node[sp] = node;
+            st_p[sp] = p;
+            st_h[sp] = (float4)(lh, vh, rh, 0.0f);
+            st_v[sp] = (float4)(lv, vv, rv, 0.0f);
+            st_d[sp] = (float4)(ld, vd, rd, 0.0f);
             sp++;
         }
     }

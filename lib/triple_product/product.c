@@ -66,6 +66,7 @@ double wl_triple_product_ref(unsigned n, const wl_triple_sparse *l, const wl_tri
                 terms++;
             }
         nodes++;
+        if (q.depth > logn) continue; /* not a coefficient of this cube size (as the kernel) */
         /* The nearest ancestor present: pop what does not contain q (preorder: it contains
          * nothing later either). */
         while (sp > 0) {

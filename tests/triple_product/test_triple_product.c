@@ -256,6 +256,47 @@ static void check_device(unsigned n, size_t vertices, size_t slices, size_t ligh
     free(sk); free(vk); free(lk); free(sv); free(vv); free(lv); free(out);
 }
 
+/* Hostile tables: random keys in any order (faces and depths out of range included), offsets out
+ * of order and past the lists, slices out of range. The kernel must finish and read only inside
+ * the buffers (the ASan build and PoCL's bounds are the witnesses); a vertex whose slice is out
+ * of range reads an empty slice and gets exactly 0, since every term has a factor of rho. */
+static void check_device_garbage(unsigned long long *rng)
+{
+    const size_t vertices = 200, slices = 4, terms = 500;
+    cl_uint keys[500], offs[201], vslice[200];
+    cl_float vals[500];
+    for (size_t a = 0; a < terms; a++) {
+        keys[a] = (cl_uint)(wl_test_rand(rng) * 4294967296.0);
+        if (a % 7 == 0) keys[a] = 0xffffffffu;
+        if (a % 11 == 0) keys[a] = 0xfffffffcu;
+        vals[a] = (float)(wl_test_rand(rng) - 0.5);
+    }
+    for (size_t a = 0; a <= vertices; a++) offs[a] = (cl_uint)(wl_test_rand(rng) * 700);
+    for (size_t a = 0; a < vertices; a++)
+        vslice[a] = a % 5 == 0 ? 1000u + (cl_uint)a : (cl_uint)(wl_test_rand(rng) * slices);
+    wl_triple_device_args g = {0};
+    g.n = 16;
+    g.vertices = vertices;
+    g.slices = slices;
+    g.light_count = 300;
+    cl_mem *bufs[] = {&g.light_key, &g.light_value, &g.slice_offset, &g.slice_key, &g.slice_value,
+                      &g.vis_offset, &g.vis_key, &g.vis_value, &g.vertex_slice};
+    const void *src[] = {keys, vals, offs, keys, vals, offs, keys, vals, vslice};
+    size_t bytes[] = {300 * 4, 300 * 4, (slices + 1) * 4, terms * 4, terms * 4,
+                      (vertices + 1) * 4, terms * 4, terms * 4, vertices * 4};
+    for (int u = 0; u < 9; u++) {
+        CHECK_OK(ctx, wl_mem_alloc(ctx, bytes[u], bufs[u]));
+        CHECK_OK(ctx, wl_mem_write(ctx, *bufs[u], 0, bytes[u], src[u]));
+    }
+    CHECK_OK(ctx, wl_mem_alloc(ctx, vertices * sizeof(float), &g.out));
+    CHECK_OK(ctx, wl_triple_product_mem(ctx, &g));
+    float out[200];
+    CHECK_OK(ctx, wl_mem_read(ctx, g.out, 0, sizeof out, out));
+    for (size_t a = 0; a < vertices; a += 5) CHECK(out[a] == 0.0f);
+    for (int u = 0; u < 9; u++) wl_mem_free(*bufs[u]);
+    wl_mem_free(g.out);
+}
+
 static void check_device_errors(void)
 {
     wl_triple_device_args a = {0};
@@ -282,6 +323,7 @@ int main(void)
     check_device(8, 300, 3, 384, 384, 384, &rng); /* dense lists: every node, every case */
     check_device(32, 2000, 8, 100, 100, 600, &rng);
     check_device(64, 500, 5, 100, 300, 2000, &rng);
+    check_device_garbage(&rng);
     check_device_errors();
     wl_context_release(ctx);
     return wl_test_finish("test_triple_product");

@@ -139,6 +139,111 @@ double wl_triple_product_ref(unsigned n, const wl_triple_sparse *l, const wl_tri
     return b;
 }
 
+void wl_triple_weights_ref(unsigned n, const wl_triple_sparse *l, const wl_triple_sparse *r,
+                           double *w, wl_triple_stats *stats)
+{
+    const wl_triple_sparse *fn[2] = {l, r};
+    size_t at[2] = {0, 0};
+    unsigned logn = log2u(n);
+    size_t nn = (size_t)n * n;
+    memset(w, 0, WL_FACES * nn * sizeof *w);
+    ref_node stack[STACK_MAX];
+    unsigned sp = 0;
+    uint64_t nodes = 0, terms = 0, pops = 0, updates = 0;
+    for (;;) {
+        uint32_t kmin = UINT32_MAX;
+        for (int f = 0; f < 2; f++)
+            if (at[f] < fn[f]->count && fn[f]->key[at[f]] < kmin) kmin = fn[f]->key[at[f]];
+        if (kmin == UINT32_MAX) break;
+        uint32_t node = kmin >> 2;
+        ref_node q;
+        memset(&q, 0, sizeof q);
+        q.face = kmin >> WL_TRIPLE_KEY_FACE_SHIFT;
+        q.morton = (kmin >> WL_TRIPLE_KEY_MORTON_SHIFT) & 0x3ffffu;
+        q.depth = (kmin >> 2) & 15u;
+        for (int f = 0; f < 2; f++)
+            while (at[f] < fn[f]->count && (fn[f]->key[at[f]] >> 2) == node) {
+                unsigned t = fn[f]->key[at[f]] & 3u;
+                if (t < 3) q.c[f][t] = fn[f]->value[at[f]];
+                at[f]++;
+                terms++;
+            }
+        nodes++;
+        if (q.depth > logn || q.face >= WL_FACES) continue;
+        while (sp > 0) {
+            const ref_node *a = &stack[sp - 1];
+            if (a->face == q.face && a->depth < q.depth) {
+                if (a->depth == 0) break;
+                unsigned ls = logn - (a->depth - 1);
+                if ((q.morton >> (2 * ls)) == (a->morton >> (2 * ls))) break;
+            }
+            sp--;
+            pops++;
+        }
+        if (sp > 0) {
+            const ref_node *a = &stack[sp - 1];
+            if (a->depth == 0) {
+                for (int f = 0; f < 2; f++) q.p[f] = a->c[f][0] / n;
+            } else {
+                unsigned ls = logn - (a->depth - 1);
+                unsigned qx = (q.morton >> (2 * (ls - 1))) & 1u;
+                unsigned qy = (q.morton >> (2 * (ls - 1) + 1)) & 1u;
+                for (int f = 0; f < 2; f++) {
+                    double s = 0.0;
+                    for (unsigned t = 0; t < 3; t++) s += sign_of(t, qy, qx) * a->c[f][t];
+                    q.p[f] = a->p[f] + s / (double)(1u << ls);
+                }
+            }
+        }
+        const double *L = q.c[0], *R = q.c[1];
+        double *wf = w + q.face * nn;
+        if (q.depth == 0) {
+            wf[0] += L[0] * R[0] / n; /* (a) */
+        } else {
+            unsigned h = 1u << (q.depth - 1), side = n / h;
+            unsigned row0 = 0, col0 = 0; /* the square's top-left texel, from the Morton code */
+            for (unsigned bit = 0; bit < logn; bit++) {
+                col0 |= ((q.morton >> (2 * bit)) & 1u) << bit;
+                row0 |= ((q.morton >> (2 * bit + 1)) & 1u) << bit;
+            }
+            unsigned y = row0 / side, x = col0 / side;
+            size_t ih = (size_t)y * n + x + h, iv = (size_t)(y + h) * n + x,
+                   id = (size_t)(y + h) * n + x + h;
+            double inv = 1.0 / side;
+            /* (b): the other two types of this square */
+            wf[ih] += (L[1] * R[2] + L[2] * R[1]) * inv;
+            wf[iv] += (L[0] * R[2] + L[2] * R[0]) * inv;
+            wf[id] += (L[0] * R[1] + L[1] * R[0]) * inv;
+            /* (c), W's function one of the identical pair: the other's parent sum */
+            wf[ih] += L[0] * q.p[1] + R[0] * q.p[0];
+            wf[iv] += L[1] * q.p[1] + R[1] * q.p[0];
+            wf[id] += L[2] * q.p[1] + R[2] * q.p[0];
+            /* (c), W's function the coarser third: every ancestor, present or not */
+            double d = L[0] * R[0] + L[1] * R[1] + L[2] * R[2];
+            if (d != 0.0) {
+                wf[0] += d / n;
+                for (unsigned g = 1; g < h; g <<= 1) {
+                    unsigned gs = n / g, gy = row0 / gs, gx = col0 / gs;
+                    unsigned qy = (row0 % gs) >= gs / 2, qx = (col0 % gs) >= gs / 2;
+                    double dv = d / gs;
+                    wf[(size_t)gy * n + gx + g] += sign_of(0, qy, qx) * dv;
+                    wf[(size_t)(gy + g) * n + gx] += sign_of(1, qy, qx) * dv;
+                    wf[(size_t)(gy + g) * n + gx + g] += sign_of(2, qy, qx) * dv;
+                    updates += 3;
+                }
+                updates++;
+            }
+        }
+        if (sp < STACK_MAX) stack[sp++] = q;
+    }
+    if (stats) {
+        stats->nodes = nodes;
+        stats->terms = terms;
+        stats->pops = pops;
+        stats->abs_sum = (double)updates;
+    }
+}
+
 void wl_triple_fold_solid_angle(unsigned n, double *texels)
 {
     size_t t = 0;

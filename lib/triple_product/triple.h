@@ -86,6 +86,15 @@ typedef struct wl_triple_stats {
 double wl_triple_product_ref(unsigned n, const wl_triple_sparse *l, const wl_triple_sparse *v,
                              const wl_triple_sparse *r, wl_triple_stats *stats);
 
+/* The visibility weights of a lighting and a BRDF slice: W_j = sum_ik C_ijk L_i R_k, the Haar
+ * coefficients of the texel product L R, so that B = sum_j V_j W_j for every vertex of the
+ * slice's group (B is linear in V). Built in time linear in |L| + |R| plus log2 n per square
+ * where both have terms (its ancestors all get a share): the same preorder merge of L and R with
+ * their parent sums. w is dense, 6 n^2 doubles, overwritten; stats (may be NULL) counts nodes,
+ * terms, pops, and in abs_sum the ancestor updates. */
+void wl_triple_weights_ref(unsigned n, const wl_triple_sparse *l, const wl_triple_sparse *r,
+                           double *w, wl_triple_stats *stats);
+
 /* Device buffers of one call of the triple product kernel (all cl_mem of the context):
  *   light_key, light_value: the frame's lighting, light_count terms (uint keys ascending, float);
  *   slice_offset (slices + 1 uint), slice_key, slice_value: the BRDF slices, slice s's terms at

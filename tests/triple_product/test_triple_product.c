@@ -78,6 +78,52 @@ static void check_against_dense(unsigned long long *rng)
            worst);
 }
 
+/* The visibility weights W = Haar(L R) of wl_triple_weights_ref against the test's own transform
+ * of the texel product, and B = V . W against the walk, at n = 4, 8, 16. */
+static void check_weights(unsigned long long *rng)
+{
+    double worst_w = 0.0, worst_b = 0.0;
+    for (unsigned n = 4; n <= 16; n *= 2) {
+        size_t len = (size_t)6 * n * n;
+        const size_t sizes[] = {1, 5, len / 10, len / 3, len};
+        double *w = malloc(len * sizeof *w), *x = malloc(len * sizeof *x),
+               *y = malloc(len * sizeof *y);
+        for (unsigned trial = 0; trial < 10; trial++) {
+            tt_sparse s[3];
+            for (int f = 0; f < 3; f++) tt_sparse_random(n, sizes[(trial + 2 * f) % 5], 0, rng, &s[f]);
+            wl_triple_sparse wl = tt_view(&s[0]), wv = tt_view(&s[1]), wr = tt_view(&s[2]);
+            wl_triple_weights_ref(n, &wl, &wr, w, NULL);
+            memcpy(x, s[0].dense, len * sizeof *x);
+            memcpy(y, s[2].dense, len * sizeof *y);
+            tt_inverse(n, x);
+            tt_inverse(n, y);
+            double scale = 0.0;
+            for (size_t t = 0; t < len; t++) {
+                x[t] *= y[t];
+                scale = fmax(scale, fabs(x[t]));
+            }
+            tt_forward(n, x);
+            double e = 0.0;
+            for (size_t t = 0; t < len; t++) e = fmax(e, fabs(w[t] - x[t]));
+            e /= scale > 0 ? scale : 1.0;
+            worst_w = fmax(worst_w, e);
+            CHECK(e <= 1e-12);
+            wl_triple_stats st;
+            double b = wl_triple_product_ref(n, &wl, &wv, &wr, &st), bw = 0.0;
+            for (size_t a = 0; a < len; a++) bw += s[1].dense[a] * w[a];
+            double eb = fabs(b - bw) / (st.abs_sum > 0 ? st.abs_sum : 1.0);
+            worst_b = fmax(worst_b, eb);
+            CHECK(eb <= 1e-12);
+            for (int f = 0; f < 3; f++) tt_sparse_free(&s[f]);
+        }
+        free(w);
+        free(x);
+        free(y);
+    }
+    printf("weights W = Haar(L R): worst %.3g of max |L R|; V . W against the walk: %.3g of sum "
+           "|terms|\n", worst_w, worst_b);
+}
+
 /* dw is folded into the BRDF factor: rho~_t = f Omega_t. Unit radiance, full visibility and
  * f = 1 integrate to 4 pi; the upper hemisphere's visibility (the +Y face and the top halves of
  * the side faces) to 2 pi; a white diffuse receiver facing +Y (f cos / pi) to ~1. */
@@ -318,6 +364,7 @@ int main(void)
     ctx = wl_test_context();
     unsigned long long rng = 0x5eed7e1eULL;
     check_against_dense(&rng);
+    check_weights(&rng);
     check_measure();
     check_operation_count(&rng);
     check_device(8, 300, 3, 384, 384, 384, &rng); /* dense lists: every node, every case */

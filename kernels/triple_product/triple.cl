@@ -110,3 +110,52 @@ __kernel void wl_triple_product(uint n, uint logn, uint vertices, uint slices, u
     }
     out[v] = b;
 }
+
+/* Morton decode: the even bits of m, compacted. */
+static uint wl_triple_compact(uint m)
+{
+    m &= 0x55555555u;
+    m = (m | (m >> 1)) & 0x33333333u;
+    m = (m | (m >> 2)) & 0x0f0f0f0fu;
+    m = (m | (m >> 4)) & 0x00ff00ffu;
+    m = (m | (m >> 8)) & 0x0000ffffu;
+    return m;
+}
+
+/* The dot form (docs/TRIPLE.md): B = sum_j V_j W_j with W = Haar(L R) of the vertex's slice,
+ * weights[s 6 n^2 + index], built once per frame and slice (wl_triple_weights_ref). One
+ * work-item per vertex streams its visibility and gathers W; keys are decoded into indices
+ * (a key of a face, depth or type out of range is skipped). */
+__kernel void wl_triple_dot(uint n, uint logn, uint vertices, uint slices, uint vis_terms,
+                            __global const uint *vis_offset, __global const uint *vis_key,
+                            __global const float *vis_value, __global const uint *vertex_slice,
+                            __global const float *weights, __global float *out)
+{
+    uint v = get_global_id(0);
+    if (v >= vertices) return;
+    uint s = vertex_slice[v];
+    if (s >= slices) {
+        out[v] = 0.0f;
+        return;
+    }
+    uint nn = n * n;
+    __global const float *w = weights + (size_t)s * WL_FACES * nn;
+    uint a = min(vis_offset[v], vis_terms), e = clamp(vis_offset[v + 1], a, vis_terms);
+    float b = 0.0f;
+    for (; a < e; a++) {
+        uint key = vis_key[a];
+        uint face = key >> 24, depth = (key >> 2) & 15u, type = key & 3u;
+        if (face >= WL_FACES || depth > logn || type == 3u) continue;
+        uint index = face * nn;
+        if (depth > 0) {
+            uint m = (key >> 6) & 0x3ffffu;
+            uint h = 1u << (depth - 1), ls = logn - (depth - 1);
+            uint y = (wl_triple_compact(m >> 1) >> ls) & (h - 1);
+            uint x = (wl_triple_compact(m) >> ls) & (h - 1);
+            uint row = type == 0 ? y : y + h, col = type == 1 ? x : x + h;
+            index += row * n + col;
+        }
+        b += vis_value[a] * w[index];
+    }
+    out[v] = b;
+}

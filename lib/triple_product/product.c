@@ -318,3 +318,37 @@ wl_result wl_triple_product_mem(wl_context ctx, const wl_triple_device_args *a)
                          sizeof(cl_mem), &a->out));
     return wl_launch_1d(ctx, k, a->vertices, 0);
 }
+
+wl_result wl_triple_dot_mem(wl_context ctx, const wl_triple_device_args *a, cl_mem weights)
+{
+    static const char fn[] = "wl_triple_dot";
+    if (!ctx) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "%s: ctx is NULL", fn);
+    if (!a) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: args is NULL", fn);
+    WL_CHECK(wl_check_cube_size(ctx, a->n));
+    if (a->vertices == 0) return WL_OK;
+    if (a->slices == 0)
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: %zu vertices but no BRDF slice", fn,
+                       a->vertices);
+    size_t per = (size_t)WL_FACES * a->n * a->n;
+    if (a->vertices >= UINT32_MAX || a->slices > SIZE_MAX / per / sizeof(float))
+        return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "%s: %zu vertices or %zu slices too many", fn,
+                       a->vertices, a->slices);
+    WL_CHECK(check_mem(ctx, "weights", weights, a->slices * per, sizeof(cl_float)));
+    WL_CHECK(check_mem(ctx, "vis_offset", a->vis_offset, a->vertices + 1, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, "vertex_slice", a->vertex_slice, a->vertices, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, "out", a->out, a->vertices, sizeof(cl_float)));
+    size_t vis_terms = a->vis_key ? mem_size(a->vis_key) / sizeof(cl_uint) : 0;
+    WL_CHECK(check_mem(ctx, "vis_value", a->vis_value, vis_terms, sizeof(cl_float)));
+    if (vis_terms >= UINT32_MAX)
+        return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "%s: term lists exceed 32-bit offsets", fn);
+    cl_kernel k;
+    WL_CHECK(wl_get_kernel(ctx, "triple", fn, &k));
+    cl_uint n = a->n, logn = log2u(a->n), nv = (cl_uint)a->vertices, ns = (cl_uint)a->slices,
+            vt = (cl_uint)vis_terms;
+    cl_mem vk = vis_terms ? a->vis_key : a->out, vv = vis_terms ? a->vis_value : a->out;
+    WL_CHECK(wl_set_args(ctx, k, fn, 11, sizeof n, &n, sizeof logn, &logn, sizeof nv, &nv,
+                         sizeof ns, &ns, sizeof vt, &vt, sizeof(cl_mem), &a->vis_offset,
+                         sizeof(cl_mem), &vk, sizeof(cl_mem), &vv, sizeof(cl_mem), &a->vertex_slice,
+                         sizeof(cl_mem), &weights, sizeof(cl_mem), &a->out));
+    return wl_launch_1d(ctx, k, a->vertices, 0);
+}

@@ -118,6 +118,12 @@ typedef struct wl_triple_device_args {
  * kernel bounds every index it reads but does not re-sort). */
 wl_result wl_triple_product_mem(wl_context ctx, const wl_triple_device_args *a);
 
+/* Enqueues the dot form (wl_triple_dot in kernels/triple_product/triple.cl): B per vertex =
+ * sum_j V_j W_j, weights holding each slice's W (slices x 6 n^2 floats, index order, as
+ * wl_triple_weights_ref writes them). Uses a's n, vertices, slices, vis_*, vertex_slice and out;
+ * the light and slice lists are not read. */
+wl_result wl_triple_dot_mem(wl_context ctx, const wl_triple_device_args *a, cl_mem weights);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,7 +1,8 @@
 /* Private timing of the triple product kernel (kernels/triple_product/triple.cl) on synthetic
  * sparse lists at random positions: one lighting, SLICES BRDF slices each shared by a consecutive
  * group of vertices, VIS terms per vertex. Prints the median frame over REPS, vertex evaluations
- * per second, the bytes of the lists a frame reads and the triad bandwidth in the same run.
+ * per second, the bytes of the lists a frame reads and the triad bandwidth in the same run; then
+ * the dot form (W per slice on the host, B = V . W on the device) on the same lists.
  * usage: bench_triple_synthetic [N] [VERTICES] [LIGHT] [BRDF] [VIS] [SLICES] [REPS]
  *        (defaults 32 20000 100 100 300 64 9) */
 #include <stdio.h>
@@ -108,6 +109,36 @@ int main(int argc, char **argv)
     }
     qsort(ms, reps, sizeof *ms, cmp_double);
     double med = ms[reps / 2];
+    /* The dot form: W per slice on the host (double, then float), B = V . W on the device. */
+    size_t per = (size_t)6 * n * n;
+    float *wf = malloc(slices * per * sizeof *wf);
+    double *wd = malloc(per * sizeof *wd), *kv = malloc((lc > bt ? lc : bt) * sizeof *kv);
+    double tw0 = wl_now();
+    for (size_t s = 0; s < slices; s++) {
+        for (size_t q = 0; q < lc; q++) kv[q] = lv[q];
+        wl_triple_sparse wl = {lc, lk, kv};
+        double *rv = malloc((so[s + 1] - so[s] + 1) * sizeof *rv);
+        for (size_t q = so[s]; q < so[s + 1]; q++) rv[q - so[s]] = sv[q];
+        wl_triple_sparse wr = {so[s + 1] - so[s], sk + so[s], rv};
+        wl_triple_weights_ref(n, &wl, &wr, wd, NULL);
+        for (size_t j = 0; j < per; j++) wf[s * per + j] = (float)wd[j];
+        free(rv);
+    }
+    double weights_ms = (wl_now() - tw0) * 1e3;
+    cl_mem wmem;
+    FAIL(ctx, wl_mem_alloc(ctx, slices * per * sizeof *wf, &wmem));
+    FAIL(ctx, wl_mem_write(ctx, wmem, 0, slices * per * sizeof *wf, wf));
+    FAIL(ctx, wl_triple_dot_mem(ctx, &a, wmem));
+    FAIL(ctx, wl_finish(ctx));
+    double *dms = malloc(reps * sizeof *dms);
+    for (unsigned r = 0; r < reps; r++) {
+        double t0 = wl_now();
+        FAIL(ctx, wl_triple_dot_mem(ctx, &a, wmem));
+        FAIL(ctx, wl_finish(ctx));
+        dms[r] = (wl_now() - t0) * 1e3;
+    }
+    qsort(dms, reps, sizeof *dms, cmp_double);
+    double dmed = dms[reps / 2];
     double gbps = 0.0;
     FAIL(ctx, wl_measure_bandwidth(ctx, (size_t)64 << 20, 5, &gbps));
     double bytes = 8.0 * (double)vtot + 8.0 * (double)vertices; /* visibility + offsets, slices */
@@ -121,6 +152,14 @@ int main(int argc, char **argv)
            (double)(vertices * lc + vtot + (double)st / slices * vertices) / (med * 1e-3));
     printf("visibility streamed %.1f MB/frame, %.2f GB/s; triad bandwidth %.2f GB/s\n",
            bytes / 1e6, bytes / (med * 1e-3) / 1e9, gbps);
+    printf("dot form: W of %zu slices on the host %.1f ms (one thread, double); B = V . W %.3f ms "
+           "(median, min %.3f), %.3g vertex evaluations/s, %.2f GB/s of visibility\n", slices,
+           weights_ms, dmed, dms[0], vertices / (dmed * 1e-3), bytes / (dmed * 1e-3) / 1e9);
+    wl_mem_free(wmem);
+    free(wf);
+    free(wd);
+    free(kv);
+    free(dms);
     for (size_t u = 0; u < sizeof up / sizeof up[0]; u++) wl_mem_free(*up[u].m);
     wl_mem_free(a.out);
     wl_context_release(ctx);

@@ -293,6 +293,52 @@ static void check_device(unsigned n, size_t vertices, size_t slices, size_t ligh
     printf("device, n = %u, %zu vertices in %zu groups: worst error %.3g of sum |terms|, %.3g of "
            "the bound\n", n, vertices, slices, worst, worst_bound);
     CHECK(bad == 0);
+
+    /* The dot form: W per slice in double, rounded once to float, against the double V . W of the
+     * rounded W; the float sum of |V| products is within (|V| + 2) u of sum |V_j W_j|. */
+    size_t per = (size_t)6 * n * n;
+    float *wf = malloc(slices * per * sizeof *wf);
+    double *wd = malloc(per * sizeof *wd);
+    for (size_t s = 0; s < slices; s++) {
+        wl_triple_sparse wl = tt_view(&light), wr = tt_view(&slice[s]);
+        wl_triple_weights_ref(n, &wl, &wr, wd, NULL);
+        for (size_t j = 0; j < per; j++) wf[s * per + j] = (float)wd[j];
+    }
+    cl_mem wmem;
+    CHECK_OK(ctx, wl_mem_alloc(ctx, slices * per * sizeof *wf, &wmem));
+    CHECK_OK(ctx, wl_mem_write(ctx, wmem, 0, slices * per * sizeof *wf, wf));
+    CHECK_OK(ctx, wl_triple_dot_mem(ctx, &a, wmem));
+    CHECK_OK(ctx, wl_mem_read(ctx, a.out, 0, vertices * sizeof *out, out));
+    double worst_dot = 0.0, worst_w = 0.0;
+    bad = 0;
+    for (size_t v = 0; v < vertices; v++) {
+        double b = 0.0, abs_sum = 0.0;
+        const float *w = wf + vslice[v] * per;
+        for (size_t t = 0; t < vis[v].count; t++) {
+            double x = (double)(float)vis[v].value[t] *
+                       w[wl_triple_key_index(n, vis[v].key[t])];
+            b += x;
+            abs_sum += fabs(x);
+        }
+        double e = fabs((double)out[v] - b);
+        double bound = ((double)vis[v].count + 2.0) * ldexp(1.0, -24) * abs_sum;
+        if (!(e <= bound)) bad++;
+        if (abs_sum > 0) worst_dot = fmax(worst_dot, e / abs_sum);
+        /* against the walk: the difference is W's rounding to float */
+        wl_triple_sparse wl = tt_view(&light), wv = tt_view(&vis[v]), wr = tt_view(&slice[vslice[v]]);
+        wl_triple_stats st;
+        double bw = wl_triple_product_ref(n, &wl, &wv, &wr, &st);
+        double ew = fabs((double)out[v] - bw);
+        if (st.abs_sum > 0) worst_w = fmax(worst_w, ew / st.abs_sum);
+        /* sum |V_j W_j| <= the walk's sum |terms|, so W's rounding adds at most u of it */
+        if (!(ew <= ((double)vis[v].count + 3.0) * ldexp(1.0, -24) * st.abs_sum)) bad++;
+    }
+    printf("device dot form: worst error %.3g of sum |V W| (bound (|V| + 2) u); %.3g of the walk's "
+           "sum |terms| against the double walk\n", worst_dot, worst_w);
+    CHECK(bad == 0);
+    wl_mem_free(wmem);
+    free(wf);
+    free(wd);
     for (size_t u2 = 0; u2 < sizeof up / sizeof up[0]; u2++) wl_mem_free(*up[u2].m);
     wl_mem_free(a.out);
     tt_sparse_free(&light);

@@ -153,7 +153,8 @@ static void check_random_triples(unsigned n, unsigned count, unsigned long long 
         unsigned kind = s % 3;
         if (kind == 0) {
             uint32_t f = (uint32_t)(wl_test_rand(rng) * 6) % 6;
-            for (int q = 0; q < 3; q++) t[q] = f * (uint32_t)nn + (uint32_t)(wl_test_rand(rng) * nn) % (uint32_t)nn;
+            for (int q = 0; q < 3; q++)
+                t[q] = f * (uint32_t)nn + (uint32_t)(wl_test_rand(rng) * nn) % (uint32_t)nn;
         } else {
             const wl_triple_entry *x = &e[(size_t)(wl_test_rand(rng) * total) % total];
             t[0] = x->i;
@@ -165,7 +166,8 @@ static void check_random_triples(unsigned n, unsigned count, unsigned long long 
             }
             if (kind == 2) {
                 uint32_t f = t[0] / (uint32_t)nn;
-                t[(int)(wl_test_rand(rng) * 3) % 3] = f * (uint32_t)nn + (uint32_t)(wl_test_rand(rng) * nn) % (uint32_t)nn;
+                t[(int)(wl_test_rand(rng) * 3) % 3] =
+                    f * (uint32_t)nn + (uint32_t)(wl_test_rand(rng) * nn) % (uint32_t)nn;
             }
         }
         double brute = brute_face(n, t[0], t[1], t[2]);

@@ -125,8 +125,10 @@ static uint wl_triple_compact(uint m)
 /* The dot form (docs/TRIPLE.md): B = sum_j V_j W_j with W = Haar(L R) of the vertex's slice,
  * weights[s 6 n^2 + index], built once per frame and slice (wl_triple_weights_ref). One
  * work-item per vertex streams its visibility and gathers W; keys are decoded into indices
- * (a key of a face, depth or type out of range is skipped). */
+ * (a key of a face, depth or type out of range is skipped), or with indexed != 0 vis_key holds
+ * coefficient indices (one past the cube is skipped). */
 __kernel void wl_triple_dot(uint n, uint logn, uint vertices, uint slices, uint vis_terms,
+                            uint indexed,
                             __global const uint *vis_offset, __global const uint *vis_key,
                             __global const float *vis_value, __global const uint *vertex_slice,
                             __global const float *weights, __global float *out)
@@ -142,6 +144,15 @@ __kernel void wl_triple_dot(uint n, uint logn, uint vertices, uint slices, uint 
     __global const float *w = weights + (size_t)s * WL_FACES * nn;
     uint a = min(vis_offset[v], vis_terms), e = clamp(vis_offset[v + 1], a, vis_terms);
     float b = 0.0f;
+    if (indexed) {
+        uint len = WL_FACES * nn;
+        for (; a < e; a++) {
+            uint index = vis_key[a];
+            if (index < len) b += vis_value[a] * w[index];
+        }
+        out[v] = b;
+        return;
+    }
     for (; a < e; a++) {
         uint key = vis_key[a];
         uint face = key >> 24, depth = (key >> 2) & 15u, type = key & 3u;

@@ -259,9 +259,9 @@ static size_t mem_size(cl_mem m)
     return size;
 }
 
-static wl_result check_mem(wl_context ctx, const char *what, cl_mem m, size_t count, size_t elem)
+static wl_result check_mem(wl_context ctx, const char *fn, const char *what, cl_mem m,
+                           size_t count, size_t elem)
 {
-    static const char fn[] = "wl_triple_product";
     if (count == 0) return WL_OK;
     if (!m) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: %s buffer is NULL", fn, what);
     size_t have = mem_size(m);
@@ -286,17 +286,17 @@ wl_result wl_triple_product_mem(wl_context ctx, const wl_triple_device_args *a)
         return wl_fail(ctx, WL_ERROR_UNSUPPORTED,
                        "%s: %zu vertices, %zu slices or %zu lighting terms exceed 32-bit indices",
                        fn, a->vertices, a->slices, a->light_count);
-    WL_CHECK(check_mem(ctx, "light_key", a->light_key, a->light_count, sizeof(cl_uint)));
-    WL_CHECK(check_mem(ctx, "light_value", a->light_value, a->light_count, sizeof(cl_float)));
-    WL_CHECK(check_mem(ctx, "slice_offset", a->slice_offset, a->slices + 1, sizeof(cl_uint)));
-    WL_CHECK(check_mem(ctx, "vis_offset", a->vis_offset, a->vertices + 1, sizeof(cl_uint)));
-    WL_CHECK(check_mem(ctx, "vertex_slice", a->vertex_slice, a->vertices, sizeof(cl_uint)));
-    WL_CHECK(check_mem(ctx, "out", a->out, a->vertices, sizeof(cl_float)));
+    WL_CHECK(check_mem(ctx, fn, "light_key", a->light_key, a->light_count, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, fn, "light_value", a->light_value, a->light_count, sizeof(cl_float)));
+    WL_CHECK(check_mem(ctx, fn, "slice_offset", a->slice_offset, a->slices + 1, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, fn, "vis_offset", a->vis_offset, a->vertices + 1, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, fn, "vertex_slice", a->vertex_slice, a->vertices, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, fn, "out", a->out, a->vertices, sizeof(cl_float)));
     /* The term lists' lengths bound every offset the kernel follows (it clamps to them). */
     size_t slice_terms = a->slice_key ? mem_size(a->slice_key) / sizeof(cl_uint) : 0;
     size_t vis_terms = a->vis_key ? mem_size(a->vis_key) / sizeof(cl_uint) : 0;
-    WL_CHECK(check_mem(ctx, "slice_value", a->slice_value, slice_terms, sizeof(cl_float)));
-    WL_CHECK(check_mem(ctx, "vis_value", a->vis_value, vis_terms, sizeof(cl_float)));
+    WL_CHECK(check_mem(ctx, fn, "slice_value", a->slice_value, slice_terms, sizeof(cl_float)));
+    WL_CHECK(check_mem(ctx, fn, "vis_value", a->vis_value, vis_terms, sizeof(cl_float)));
     if (slice_terms >= UINT32_MAX || vis_terms >= UINT32_MAX)
         return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "%s: term lists exceed 32-bit offsets", fn);
 
@@ -333,21 +333,22 @@ wl_result wl_triple_dot_mem(wl_context ctx, const wl_triple_device_args *a, cl_m
     if (a->vertices >= UINT32_MAX || a->slices > SIZE_MAX / per / sizeof(float))
         return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "%s: %zu vertices or %zu slices too many", fn,
                        a->vertices, a->slices);
-    WL_CHECK(check_mem(ctx, "weights", weights, a->slices * per, sizeof(cl_float)));
-    WL_CHECK(check_mem(ctx, "vis_offset", a->vis_offset, a->vertices + 1, sizeof(cl_uint)));
-    WL_CHECK(check_mem(ctx, "vertex_slice", a->vertex_slice, a->vertices, sizeof(cl_uint)));
-    WL_CHECK(check_mem(ctx, "out", a->out, a->vertices, sizeof(cl_float)));
+    WL_CHECK(check_mem(ctx, fn, "weights", weights, a->slices * per, sizeof(cl_float)));
+    WL_CHECK(check_mem(ctx, fn, "vis_offset", a->vis_offset, a->vertices + 1, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, fn, "vertex_slice", a->vertex_slice, a->vertices, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, fn, "out", a->out, a->vertices, sizeof(cl_float)));
     size_t vis_terms = a->vis_key ? mem_size(a->vis_key) / sizeof(cl_uint) : 0;
-    WL_CHECK(check_mem(ctx, "vis_value", a->vis_value, vis_terms, sizeof(cl_float)));
+    WL_CHECK(check_mem(ctx, fn, "vis_value", a->vis_value, vis_terms, sizeof(cl_float)));
     if (vis_terms >= UINT32_MAX)
         return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "%s: term lists exceed 32-bit offsets", fn);
     cl_kernel k;
     WL_CHECK(wl_get_kernel(ctx, "triple", fn, &k));
     cl_uint n = a->n, logn = log2u(a->n), nv = (cl_uint)a->vertices, ns = (cl_uint)a->slices,
-            vt = (cl_uint)vis_terms;
+            vt = (cl_uint)vis_terms, indexed = a->vis_indexed != 0;
     cl_mem vk = vis_terms ? a->vis_key : a->out, vv = vis_terms ? a->vis_value : a->out;
-    WL_CHECK(wl_set_args(ctx, k, fn, 11, sizeof n, &n, sizeof logn, &logn, sizeof nv, &nv,
-                         sizeof ns, &ns, sizeof vt, &vt, sizeof(cl_mem), &a->vis_offset,
+    WL_CHECK(wl_set_args(ctx, k, fn, 12, sizeof n, &n, sizeof logn, &logn, sizeof nv, &nv,
+                         sizeof ns, &ns, sizeof vt, &vt, sizeof indexed, &indexed,
+                         sizeof(cl_mem), &a->vis_offset,
                          sizeof(cl_mem), &vk, sizeof(cl_mem), &vv, sizeof(cl_mem), &a->vertex_slice,
                          sizeof(cl_mem), &weights, sizeof(cl_mem), &a->out));
     return wl_launch_1d(ctx, k, a->vertices, 0);

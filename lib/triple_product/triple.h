@@ -111,6 +111,7 @@ typedef struct wl_triple_device_args {
     cl_mem vis_offset, vis_key, vis_value;
     cl_mem vertex_slice;
     cl_mem out;
+    int vis_indexed; /* the dot form only: vis_key holds coefficient indices, not keys */
 } wl_triple_device_args;
 
 /* Enqueues the per-vertex triple product (kernels/triple_product/triple.cl) on ctx's queue.

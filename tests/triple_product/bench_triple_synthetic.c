@@ -139,6 +139,26 @@ int main(int argc, char **argv)
     }
     qsort(dms, reps, sizeof *dms, cmp_double);
     double dmed = dms[reps / 2];
+    /* The same with coefficient indices instead of keys (no decode). */
+    uint32_t *vi = malloc(vtot * sizeof *vi);
+    for (size_t t = 0; t < vtot; t++) vi[t] = wl_triple_key_index(n, vk[t]);
+    cl_mem imem;
+    FAIL(ctx, wl_mem_alloc(ctx, vtot * sizeof *vi, &imem));
+    FAIL(ctx, wl_mem_write(ctx, imem, 0, vtot * sizeof *vi, vi));
+    wl_triple_device_args ai = a;
+    ai.vis_key = imem;
+    ai.vis_indexed = 1;
+    FAIL(ctx, wl_triple_dot_mem(ctx, &ai, wmem));
+    FAIL(ctx, wl_finish(ctx));
+    double *ims = malloc(reps * sizeof *ims);
+    for (unsigned r = 0; r < reps; r++) {
+        double t0 = wl_now();
+        FAIL(ctx, wl_triple_dot_mem(ctx, &ai, wmem));
+        FAIL(ctx, wl_finish(ctx));
+        ims[r] = (wl_now() - t0) * 1e3;
+    }
+    qsort(ims, reps, sizeof *ims, cmp_double);
+    double imed = ims[reps / 2];
     double gbps = 0.0;
     FAIL(ctx, wl_measure_bandwidth(ctx, (size_t)64 << 20, 5, &gbps));
     double bytes = 8.0 * (double)vtot + 8.0 * (double)vertices; /* visibility + offsets, slices */
@@ -155,6 +175,12 @@ int main(int argc, char **argv)
     printf("dot form: W of %zu slices on the host %.1f ms (one thread, double); B = V . W %.3f ms "
            "(median, min %.3f), %.3g vertex evaluations/s, %.2f GB/s of visibility\n", slices,
            weights_ms, dmed, dms[0], vertices / (dmed * 1e-3), bytes / (dmed * 1e-3) / 1e9);
+    printf("dot form with indices: %.3f ms (median, min %.3f), %.3g vertex evaluations/s, %.2f "
+           "GB/s of visibility\n", imed, ims[0], vertices / (imed * 1e-3),
+           bytes / (imed * 1e-3) / 1e9);
+    wl_mem_free(imem);
+    free(vi);
+    free(ims);
     wl_mem_free(wmem);
     free(wf);
     free(wd);

@@ -336,6 +336,24 @@ static void check_device(unsigned n, size_t vertices, size_t slices, size_t ligh
     printf("device dot form: worst error %.3g of sum |V W| (bound (|V| + 2) u); %.3g of the walk's "
            "sum |terms| against the double walk\n", worst_dot, worst_w);
     CHECK(bad == 0);
+    /* The same with indices instead of keys: bit for bit (the same products in the same order). */
+    {
+        cl_uint *vi = malloc((vt_total + 1) * sizeof *vi);
+        for (size_t t = 0; t < vt_total; t++) vi[t] = wl_triple_key_index(n, vk[t]);
+        cl_mem imem;
+        CHECK_OK(ctx, wl_mem_alloc(ctx, (vt_total ? vt_total : 1) * sizeof *vi, &imem));
+        if (vt_total) CHECK_OK(ctx, wl_mem_write(ctx, imem, 0, vt_total * sizeof *vi, vi));
+        wl_triple_device_args ai = a;
+        ai.vis_key = imem;
+        ai.vis_indexed = 1;
+        float *out2 = malloc(vertices * sizeof *out2);
+        CHECK_OK(ctx, wl_triple_dot_mem(ctx, &ai, wmem));
+        CHECK_OK(ctx, wl_mem_read(ctx, a.out, 0, vertices * sizeof *out2, out2));
+        CHECK(memcmp(out, out2, vertices * sizeof *out) == 0);
+        wl_mem_free(imem);
+        free(vi);
+        free(out2);
+    }
     wl_mem_free(wmem);
     free(wf);
     free(wd);
@@ -349,7 +367,7 @@ static void check_device(unsigned n, size_t vertices, size_t slices, size_t ligh
 }
 
 /* Hostile tables: random keys in any order (faces and depths out of range included), offsets out
- * of order and past the lists, slices out of range. The kernel must finish and read only inside
+ * of order and past the lists, slices out of range. Both kernels must finish and read only inside
  * the buffers (the ASan build and PoCL's bounds are the witnesses); a vertex whose slice is out
  * of range reads an empty slice and gets exactly 0, since every term has a factor of rho. */
 static void check_device_garbage(unsigned long long *rng)
@@ -385,6 +403,22 @@ static void check_device_garbage(unsigned long long *rng)
     float out[200];
     CHECK_OK(ctx, wl_mem_read(ctx, g.out, 0, sizeof out, out));
     for (size_t a = 0; a < vertices; a += 5) CHECK(out[a] == 0.0f);
+    /* The dot form on the same tables, with keys and as indices (most past the cube). */
+    size_t per = (size_t)6 * 16 * 16;
+    float *w = malloc(slices * per * sizeof *w);
+    for (size_t a = 0; a < slices * per; a++) w[a] = (float)(wl_test_rand(rng) - 0.5);
+    cl_mem wmem;
+    CHECK_OK(ctx, wl_mem_alloc(ctx, slices * per * sizeof *w, &wmem));
+    CHECK_OK(ctx, wl_mem_write(ctx, wmem, 0, slices * per * sizeof *w, w));
+    for (int indexed = 0; indexed < 2; indexed++) {
+        g.vis_indexed = indexed;
+        CHECK_OK(ctx, wl_triple_dot_mem(ctx, &g, wmem));
+        CHECK_OK(ctx, wl_mem_read(ctx, g.out, 0, sizeof out, out));
+        for (size_t a = 0; a < vertices; a += 5) CHECK(out[a] == 0.0f);
+    }
+    CHECK_ERR(ctx, wl_triple_dot_mem(ctx, &g, g.out), WL_ERROR_INVALID_ARGUMENT); /* W too small */
+    wl_mem_free(wmem);
+    free(w);
     for (int u = 0; u < 9; u++) wl_mem_free(*bufs[u]);
     wl_mem_free(g.out);
 }

@@ -45,4 +45,13 @@
 #define WL_SEL_TRANSPORT 1
 #define WL_SEL_AREA 2
 
+/* The triple product's quadtree keys (lib/triple_product/tripling.c writes them,
+ * kernels/triple_product/triple.cl reads them; docs/TRIPLE.md): face << 24 | Morton code of the
+ * square's top-left texel (18 bits) << 6 | depth (4 bits) << 2 | type (2 bits); and the ancestor
+ * stack of the walk, depths 0 .. log2 WL_CUBE_MAX (512). */
+#define WL_TRIPLE_KEY_FACE_SHIFT 24
+#define WL_TRIPLE_KEY_MORTON_SHIFT 6
+#define WL_TRIPLE_KEY_MORTON_MASK 0x3ffffu
+#define WL_TRIPLE_STACK 10
+
 #endif

@@ -4,7 +4,6 @@
  * the three parent sums carried on a stack of ancestors. The float twin of
  * wl_triple_product_ref (lib/triple_product/product.c); docs/TRIPLE.md derives it. */
 
-#define WL_TRIPLE_STACK 10 /* depths 0 .. log2 512 */
 #define WL_TRIPLE_END 0xffffffffu
 
 /* Reads the terms of list [*at, end) that belong to node into x0..x2 (H, V, D or the scaling
@@ -66,19 +65,21 @@ __kernel void wl_triple_product(uint n, uint logn, uint vertices, uint slices, u
         WL_TRIPLE_TAKE(light_key, light_value, al, el, kl, node, lh, lv, ld);
         WL_TRIPLE_TAKE(vis_key, vis_value, av, ev, kv, node, vh, vv, vd);
         WL_TRIPLE_TAKE(slice_key, slice_value, ar, er, kr, node, rh, rv, rd);
-        uint face = node >> 22, morton = (node >> 4) & 0x3ffffu, depth = node & 15u;
+        uint face = node >> (WL_TRIPLE_KEY_FACE_SHIFT - 2), depth = node & 15u;
+        uint morton = (node >> (WL_TRIPLE_KEY_MORTON_SHIFT - 2)) & WL_TRIPLE_KEY_MORTON_MASK;
         if (depth > logn) continue; /* not a coefficient of this cube size */
         float4 p = (float4)(0.0f);
         while (sp > 0) {
             uint a = st_node[sp - 1];
             uint adepth = a & 15u;
-            if ((a >> 22) == face && adepth < depth) {
+            if ((a >> (WL_TRIPLE_KEY_FACE_SHIFT - 2)) == face && adepth < depth) {
                 if (adepth == 0) {
                     p = st_h[sp - 1] * inv_n;
                     break;
                 }
                 uint ls = logn - (adepth - 1);
-                if ((morton >> (2 * ls)) == (((a >> 4) & 0x3ffffu) >> (2 * ls))) {
+                uint am = (a >> (WL_TRIPLE_KEY_MORTON_SHIFT - 2)) & WL_TRIPLE_KEY_MORTON_MASK;
+                if ((morton >> (2 * ls)) == (am >> (2 * ls))) {
                     uint qx = (morton >> (2 * (ls - 1))) & 1u;
                     uint qy = (morton >> (2 * (ls - 1) + 1)) & 1u;
                     float inv = 1.0f / (float)(1u << ls);
@@ -155,11 +156,11 @@ __kernel void wl_triple_dot(uint n, uint logn, uint vertices, uint slices, uint 
     }
     for (; a < e; a++) {
         uint key = vis_key[a];
-        uint face = key >> 24, depth = (key >> 2) & 15u, type = key & 3u;
+        uint face = key >> WL_TRIPLE_KEY_FACE_SHIFT, depth = (key >> 2) & 15u, type = key & 3u;
         if (face >= WL_FACES || depth > logn || type == 3u) continue;
         uint index = face * nn;
         if (depth > 0) {
-            uint m = (key >> 6) & 0x3ffffu;
+            uint m = (key >> WL_TRIPLE_KEY_MORTON_SHIFT) & WL_TRIPLE_KEY_MORTON_MASK;
             uint h = 1u << (depth - 1), ls = logn - (depth - 1);
             uint y = (wl_triple_compact(m >> 1) >> ls) & (h - 1);
             uint x = (wl_triple_compact(m) >> ls) & (h - 1);

@@ -10,7 +10,7 @@
 
 /* Depths run 0 (the scaling function) to log2 n (band size n/2): at most log2 WL_CUBE_MAX + 1
  * ancestors on the stack. */
-#define STACK_MAX 10
+#define STACK_MAX WL_TRIPLE_STACK
 
 static unsigned log2u(unsigned v)
 {
@@ -56,7 +56,7 @@ double wl_triple_product_ref(unsigned n, const wl_triple_sparse *l, const wl_tri
         ref_node q;
         memset(&q, 0, sizeof q);
         q.face = kmin >> WL_TRIPLE_KEY_FACE_SHIFT;
-        q.morton = (kmin >> WL_TRIPLE_KEY_MORTON_SHIFT) & 0x3ffffu;
+        q.morton = (kmin >> WL_TRIPLE_KEY_MORTON_SHIFT) & WL_TRIPLE_KEY_MORTON_MASK;
         q.depth = (kmin >> 2) & 15u;
         for (int f = 0; f < 3; f++)
             while (at[f] < fn[f]->count && (fn[f]->key[at[f]] >> 2) == node) {
@@ -134,6 +134,7 @@ double wl_triple_product_ref(unsigned n, const wl_triple_sparse *l, const wl_tri
         stats->nodes = nodes;
         stats->terms = terms;
         stats->pops = pops;
+        stats->updates = 0;
         stats->abs_sum = abs_sum;
     }
     return b;
@@ -159,7 +160,7 @@ void wl_triple_weights_ref(unsigned n, const wl_triple_sparse *l, const wl_tripl
         ref_node q;
         memset(&q, 0, sizeof q);
         q.face = kmin >> WL_TRIPLE_KEY_FACE_SHIFT;
-        q.morton = (kmin >> WL_TRIPLE_KEY_MORTON_SHIFT) & 0x3ffffu;
+        q.morton = (kmin >> WL_TRIPLE_KEY_MORTON_SHIFT) & WL_TRIPLE_KEY_MORTON_MASK;
         q.depth = (kmin >> 2) & 15u;
         for (int f = 0; f < 2; f++)
             while (at[f] < fn[f]->count && (fn[f]->key[at[f]] >> 2) == node) {
@@ -240,7 +241,8 @@ void wl_triple_weights_ref(unsigned n, const wl_triple_sparse *l, const wl_tripl
         stats->nodes = nodes;
         stats->terms = terms;
         stats->pops = pops;
-        stats->abs_sum = (double)updates;
+        stats->updates = updates;
+        stats->abs_sum = 0.0;
     }
 }
 

@@ -47,11 +47,10 @@ typedef struct wl_triple_entry {
 size_t wl_tripling_enumerate(unsigned n, wl_triple_entry *out, size_t cap);
 
 /* Quadtree keys: a coefficient's position in the preorder of its face's quadtree, so that a
- * square's ancestors sort before it and its descendants right after it. Bits: face << 24 |
- * Morton code of the support's top-left texel (row bit above column bit) << 6 | depth << 2 |
- * type, depth 0 for the scaling function and log2 h + 1 for a wavelet of band size h. */
-#define WL_TRIPLE_KEY_FACE_SHIFT 24
-#define WL_TRIPLE_KEY_MORTON_SHIFT 6
+ * square's ancestors sort before it and its descendants right after it. Bits (kernels/
+ * wl_contract.h, WL_TRIPLE_KEY_*): face << 24 | Morton code of the support's top-left texel (row
+ * bit above column bit) << 6 | depth << 2 | type, depth 0 for the scaling function and
+ * log2 h + 1 for a wavelet of band size h. */
 uint32_t wl_triple_key(unsigned n, uint32_t index);
 uint32_t wl_triple_key_index(unsigned n, uint32_t key);
 
@@ -76,6 +75,7 @@ void wl_triple_fold_solid_angle(unsigned n, double *texels);
  * same sum of |coefficients| (the scale of the float kernel's rounding error). */
 typedef struct wl_triple_stats {
     uint64_t nodes, terms, pops;
+    uint64_t updates; /* wl_triple_weights_ref: the ancestors' shares written; the walk: 0 */
     double abs_sum;
 } wl_triple_stats;
 
@@ -91,7 +91,7 @@ double wl_triple_product_ref(unsigned n, const wl_triple_sparse *l, const wl_tri
  * slice's group (B is linear in V). Built in time linear in |L| + |R| plus log2 n per square
  * where both have terms (its ancestors all get a share): the same preorder merge of L and R with
  * their parent sums. w is dense, 6 n^2 doubles, overwritten; stats (may be NULL) counts nodes,
- * terms, pops, and in abs_sum the ancestor updates. */
+ * terms, pops and updates (abs_sum 0). */
 void wl_triple_weights_ref(unsigned n, const wl_triple_sparse *l, const wl_triple_sparse *r,
                            double *w, wl_triple_stats *stats);
 

@@ -202,7 +202,7 @@ uint32_t wl_triple_key(unsigned n, uint32_t index)
 uint32_t wl_triple_key_index(unsigned n, uint32_t key)
 {
     unsigned face = key >> WL_TRIPLE_KEY_FACE_SHIFT;
-    uint32_t m = (key >> WL_TRIPLE_KEY_MORTON_SHIFT) & 0x3ffffu;
+    uint32_t m = (key >> WL_TRIPLE_KEY_MORTON_SHIFT) & WL_TRIPLE_KEY_MORTON_MASK;
     unsigned depth = (key >> 2) & 15u, type = key & 3u;
     if (depth == 0) return (uint32_t)((size_t)face * n * n);
     unsigned row = 0, col = 0;

@@ -97,11 +97,14 @@ void cli_frame_inputs_close(cli_frame_inputs *f); /* releases everything, zeroes
 int cli_frame_inputs_env(wl_context ctx, const char *cmd, const char *wlt_path, const char *env_path,
                          cli_frame_inputs *f);
 
-/* The options of the commands that read a scene: --cube N, --samples S, --threads T and
- * -D name=value (as Mitsuba's), with the same checks and messages everywhere. */
+/* The options of the commands that read a scene: --cube N, --samples S, --aa-max S,
+ * --aa-tolerance T, --threads T and -D name=value (as Mitsuba's), with the same checks and
+ * messages everywhere. */
 #define CLI_MAX_DEFINES 64
 typedef struct cli_scene_args {
-    unsigned cube, samples, threads; /* 0: not given */
+    unsigned cube, samples, threads, aa_max; /* 0: not given */
+    double aa_tolerance;                     /* < 0 or 0 with aa_tolerance_set 0: not given */
+    int aa_tolerance_set;
     wl_define defines[CLI_MAX_DEFINES];
     size_t define_count;
 } cli_scene_args;

@@ -326,6 +326,21 @@ int cli_scene_arg(const char *cmd, const char *usage, int argc, char **argv, int
             return -1;
         }
         s->samples = (unsigned)v;
+    } else if (!strcmp(arg, "--aa-max")) {
+        if (cli_parse_uint(val, WL_MAX_SAMPLES, &v) || v < 2) {
+            *rc = cli_usage(cmd, usage, "--aa-max wants 2 to %d, not \"%s\"", WL_MAX_SAMPLES, val);
+            return -1;
+        }
+        s->aa_max = (unsigned)v;
+    } else if (!strcmp(arg, "--aa-tolerance")) {
+        char *end;
+        double t = strtod(val, &end);
+        if (end == val || *end || !(t >= 0 && t < 1e30)) {
+            *rc = cli_usage(cmd, usage, "--aa-tolerance wants a number >= 0, not \"%s\"", val);
+            return -1;
+        }
+        s->aa_tolerance = t;
+        s->aa_tolerance_set = 1;
     } else if (!strcmp(arg, "--threads")) {
         if (cli_parse_uint(val, 64, &v) || v == 0) {
             *rc = cli_usage(cmd, usage, "--threads wants 1 to 64, not \"%s\"", val);

@@ -530,7 +530,7 @@ typedef struct wl_precompute_options {
     size_t size;            /* sizeof(wl_precompute_options) */
     int32_t mode;           /* WL_TRANSPORT_IMAGE or WL_TRANSPORT_VERTEX */
     unsigned cube;          /* n: a power of two; 0 means 32 */
-    unsigned samples;       /* S in [1, WL_MAX_SAMPLES]; 0 means 1 */
+    unsigned samples;       /* S in [1, WL_MAX_SAMPLES]: the fixed S x S pattern; 0: adaptive */
     double threshold;       /* relative L2 budget per row; < 0 means the file default */
     int resume;             /* keep the rows of an interrupted run of the same job */
     unsigned threads;       /* 0: one per core */
@@ -541,10 +541,14 @@ typedef struct wl_precompute_options {
     void *rows_user;
     unsigned sh_terms;      /* (later) K = L^2 <= 1024: also project every row onto K real SH into
                                out_path + ".sh" (wl_sh_transport_load); 0: no ".sh" */
+    /* The adaptive pattern (samples 0, image mode; docs/PRECOMPUTE.md): 1 sample per pixel, or
+     * aa_max x aa_max where the pixel's probes disagree by more than aa_tolerance. */
+    unsigned aa_max;        /* in [2, WL_MAX_SAMPLES]; 0 means 4 */
+    double aa_tolerance;    /* relative L1 spread of the probes' coarse transport; < 0: 0.25 */
 } wl_precompute_options;
 
 #define WL_PRECOMPUTE_OPTIONS_DEFAULT \
-    {sizeof(wl_precompute_options), WL_TRANSPORT_IMAGE, 0, 0, -1.0, 0, 0, 0, NULL, NULL, NULL, NULL, 0}
+    {sizeof(wl_precompute_options), WL_TRANSPORT_IMAGE, 0, 0, -1.0, 0, 0, 0, NULL, NULL, NULL, NULL, 0, 0, -1.0}
 
 typedef struct wl_precompute_stats {
     size_t size;               /* sizeof(wl_precompute_stats), set by the caller */
@@ -555,6 +559,8 @@ typedef struct wl_precompute_stats {
     double trace_s;            /* wall time of the row phase: tracing, overlapped with encoding */
     double encode_s;           /* time in the encoder and the journal (overlaps trace_s) */
     double total_s;
+    uint64_t refined_pixels;   /* adaptive pattern: pixels given aa_max x aa_max samples */
+    uint64_t probe_rays;       /* adaptive pattern: the probes' camera and occlusion rays */
 } wl_precompute_stats;
 
 /* Precomputes the transport of scene into out_path (a .wlt, written atomically by the file
@@ -619,15 +625,18 @@ WL_API wl_result wl_background_from_misses(wl_environment env, const char *miss_
 typedef struct wl_reference_options {
     size_t size;            /* sizeof(wl_reference_options) */
     unsigned cube;          /* n: power of two */
-    unsigned samples;       /* S in [1, WL_MAX_SAMPLES] */
+    unsigned samples;       /* S in [1, WL_MAX_SAMPLES], or 0: the adaptive pattern */
     wl_environment env;     /* NULL: the scene's emitter */
     wl_cubemap lighting;    /* NULL: env filtered by wl_environment_cubemap; else used as is */
     unsigned threads;       /* 0: one per core */
+    unsigned aa_max;        /* the adaptive pattern's, as in wl_precompute_options */
+    double aa_tolerance;
 } wl_reference_options;
 
-#define WL_REFERENCE_OPTIONS_DEFAULT {sizeof(wl_reference_options), 32, 1, NULL, NULL, 0}
+#define WL_REFERENCE_OPTIONS_DEFAULT {sizeof(wl_reference_options), 32, 0, NULL, NULL, 0, 0, -1.0}
 
-/* The image the precompute discretizes, by brute force in double precision: per pixel sample,
+/* The image the precompute discretizes, by brute force in double precision, with the
+ * precompute's per-pixel pattern (fixed or adaptive, the same rule): per pixel sample,
  * hit: sum over texels and their S^2 sub-cells of V f(wi, w) Omega_sub L_cube(texel) (the full
  * RGB BSDF); miss: env along the camera ray; averaged over the S^2 samples. No wavelets, no
  * thresholds, no OpenCL. rgb_out: width x height x 3 floats, rows top to bottom. */

@@ -72,7 +72,7 @@ target_link_libraries(wavelight PRIVATE wavelight_scene PkgConfig::EXPAT PkgConf
 find_package(embree 3 CONFIG REQUIRED)
 # (The sample patterns, trace/sampling.c, need no Embree: the environment's backgrounds use them
 # too, so they are in the library itself.)
-add_library(wavelight_precompute OBJECT trace/rays.c trace/reference.c
+add_library(wavelight_precompute OBJECT trace/rays.c trace/aa.c trace/reference.c
   precompute/precompute.c precompute/outputs.c formats/ply_write.c double_product/vertex_view.c)
 target_include_directories(wavelight_precompute PRIVATE ${PROJECT_SOURCE_DIR}/include
   ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/kernels)

@@ -29,6 +29,7 @@ endfunction()
 wl_add_e2e_test(e2e_data SETUP SCRIPT e2e_data.cmake)
 wl_add_e2e_test(e2e_render_vs_reference_s1 SCRIPT e2e_reference.cmake DEFS -DS=1)
 wl_add_e2e_test(e2e_render_vs_reference_s2 SCRIPT e2e_reference.cmake DEFS -DS=2)
+wl_add_e2e_test(e2e_render_vs_reference_adaptive SCRIPT e2e_reference.cmake DEFS -DS=A)
 wl_add_e2e_test(e2e_render_env_keeps_transform SCRIPT e2e_reference.cmake
   DEFS -DS=1 -DENV=forest.exr)
 wl_add_e2e_test(e2e_terms_ladder SCRIPT e2e_ladder.cmake DEFS -DLAST_MAX=5e-4)

@@ -4,6 +4,7 @@
 #                        of every render and reference costs little; sunset keeps a sun.
 #   T1.wlt, T2.wlt       tests/e2e/sphere_cube.xml lit by sun.exr, cube 16, S = 1 and S = 2,
 #                        the default threshold (0.0015).
+#   TA.wlt               the same with the default (adaptive) pixel pattern.
 set(WORK ${DATA})
 include(${CMAKE_CURRENT_LIST_DIR}/e2e_common.cmake)
 file(REMOVE_RECURSE ${DATA})
@@ -14,3 +15,5 @@ foreach(s 1 2)
   e2e_relight(precompute ${SRC}/tests/e2e/sphere_cube.xml -D envfile=${DATA}/sun.exr
     --cube 16 --samples ${s} -o T${s}.wlt)
 endforeach()
+e2e_relight(precompute ${SRC}/tests/e2e/sphere_cube.xml -D envfile=${DATA}/sun.exr
+  --cube 16 -o TA.wlt)

@@ -4,7 +4,9 @@
 # and, for S > 1, the precompute's one-sub-cell-per-sample estimate at fully covered pixels
 # (PRECOMPUTE.md: where V or f change across the footprint, at shadow edges and highlights, it
 # differs from the reference's every-sub-cell-per-sample sum; edge pixels take every sub-cell).
-# S (1 or 2), ENV (optional: --env image, to check that it keeps the scene's transform).
+# S (1, 2, or A: the default adaptive pattern, where every pixel takes the texel centres, so render
+# and reference agree at every pixel up to the thresholding and half quantization), ENV
+# (optional: --env image, to check that it keeps the scene's transform).
 include(${CMAKE_CURRENT_LIST_DIR}/e2e_common.cmake)
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
@@ -14,8 +16,16 @@ if(ENV)
   set(envarg --env ${DATA}/${ENV})
 endif()
 e2e_relight(render ${DATA}/T${S}.wlt ${envarg} --terms all -o all.exr)
-e2e_relight(reference ${scene} ${envarg} --cube 16 --samples ${S} -o ref.exr)
-if(S EQUAL 1)
+set(samplearg --samples ${S})
+if(S STREQUAL "A")
+  set(samplearg) # the default: adaptive, the precompute's rule
+endif()
+e2e_relight(reference ${scene} ${envarg} --cube 16 ${samplearg} -o ref.exr)
+if(S STREQUAL "A")
+  # measured 9.0e-5 (1.0e-5 for the means): the S = 1 bound; refined pixels, edges included,
+  # use one sub-cell (the texel centre) per sample as the reference does
+  e2e_diff(d all.exr ref.exr --max-rel-l2 1e-3 --max-mean-rel 2e-4)
+elseif(S EQUAL 1)
   # measured 8.8e-5 (1.3e-5 for the means); 7.0e-5 of it is the half quantization (threshold 0)
   e2e_diff(d all.exr ref.exr --max-rel-l2 1e-3 --max-mean-rel 2e-4)
 else()
@@ -27,7 +37,7 @@ if(ENV)
   # The same lighting without the scene's to_world and scale (rotation 0, scale 1) must not
   # match: --env really keeps the transform, and the bound above can tell the two apart.
   e2e_relight(reference ${scene} -D envangle=0 -D envscale=1 ${envarg} --cube 16
-    --samples ${S} -o ref_untransformed.exr)
+    ${samplearg} -o ref_untransformed.exr)
   e2e_diff(u all.exr ref_untransformed.exr)
   if(NOT u_rel_l2 GREATER 0.05)
     message(FATAL_ERROR "render --env matches the reference without the scene's transform "

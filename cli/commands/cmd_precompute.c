@@ -13,8 +13,8 @@
 #include "cli.h"
 
 static const char *USAGE =
-    "relight precompute SCENE.xml -o T.wlt [--cube N] [--samples S] [--threshold E]\n"
-    "       [--mode image|vertex] [--resume] [-D name=value ...] [--threads T] [--bench-rays]\n"
+    "relight precompute SCENE.xml -o T.wlt [--cube N] [--samples S | --aa-max S --aa-tolerance T]\n"
+    "       [--threshold E] [--mode image|vertex] [--resume] [-D name=value ...] [--threads T] [--bench-rays]\n"
     "       [--sh K] [--device SEL]";
 
 int cmd_precompute(int argc, char **argv)
@@ -36,7 +36,10 @@ int cmd_precompute(int argc, char **argv)
                    "Traces the transport of SCENE (Mitsuba 3 XML) with Embree: image mode (the\n"
                    "scene's camera, S x S samples per pixel, diffuse and roughconductor) or vertex\n"
                    "mode (one row per mesh vertex, diffuse). Writes T.wlt and T.wlt.miss (image)\n"
-                   "or T.wlt.ply (vertex). Defaults: --cube 32 --samples 1 --threshold 0.0015 (docs/TRANSPORT.md).\n"
+                   "or T.wlt.ply (vertex). Defaults: --cube 32 --threshold 0.0015 (docs/TRANSPORT.md), and\n"
+                   "adaptive pixel samples: 1 per pixel, --aa-max x --aa-max (4) where the pixel's probes\n"
+                   "disagree by more than --aa-tolerance (0.25); --samples S fixes S x S per pixel\n"
+                   "(docs/PRECOMPUTE.md). Vertex mode: --samples S sub-cells per texel edge (1).\n"
                    "--sh K also projects every row onto K = L^2 spherical harmonics (K <= 1024) into\n"
                    "T.wlt.sh, the SH baseline (wl_relight_sh).\n"
                    "Ctrl-C stops after the current chunk; --resume continues.\n",
@@ -89,6 +92,8 @@ int cmd_precompute(int argc, char **argv)
 
     if (sa.cube) po.cube = sa.cube;
     if (sa.samples) po.samples = sa.samples;
+    if (sa.aa_max) po.aa_max = sa.aa_max;
+    if (sa.aa_tolerance_set) po.aa_tolerance = sa.aa_tolerance;
     if (sa.threads) po.threads = sa.threads;
     wl_context ctx;
     if (cli_context(device, &ctx) != CLI_OK) {
@@ -117,12 +122,21 @@ int cmd_precompute(int argc, char **argv)
         rc = cli_fail(ctx, r, "precompute");
     } else {
         double rays_rate = st.trace_s > 0 ? st.occlusion_rays / st.trace_s : 0;
-        printf("%s: %llu rows (%llu resumed), cube 6x%ux%u, %u samples/pixel -> %s", scene_path,
+        printf("%s: %llu rows (%llu resumed), cube 6x%ux%u, ", scene_path,
                (unsigned long long)st.rows, (unsigned long long)st.rows_resumed,
-               po.cube ? po.cube : 32, po.cube ? po.cube : 32,
-               (po.samples ? po.samples : 1) * (po.samples ? po.samples : 1), out);
+               po.cube ? po.cube : 32, po.cube ? po.cube : 32);
+        if (po.samples || po.mode == WL_TRANSPORT_VERTEX)
+            printf("%u samples/pixel -> %s", (po.samples ? po.samples : 1) * (po.samples ? po.samples : 1), out);
+        else
+            printf("adaptive samples -> %s", out);
         if (po.sh_terms) printf(" + %s.sh (%u SH terms per row)", out, po.sh_terms);
         printf("\n");
+        if (!po.samples && po.mode == WL_TRANSPORT_IMAGE) {
+            unsigned m = po.aa_max ? po.aa_max : 4;
+            printf("adaptive: %llu pixels refined to %ux%u samples (tolerance %g), the others 1; "
+                   "%llu probe rays\n", (unsigned long long)st.refined_pixels, m, m,
+                   po.aa_tolerance < 0 ? 0.25 : po.aa_tolerance, (unsigned long long)st.probe_rays);
+        }
         printf("rays: %llu camera, %llu occlusion; %.3g occlusion rays/s over the row computation, "
                "%.3g over the whole run\n",
                (unsigned long long)st.camera_rays, (unsigned long long)st.occlusion_rays,

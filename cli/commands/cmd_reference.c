@@ -9,8 +9,8 @@
 #include "cli.h"
 
 static const char *USAGE =
-    "relight reference SCENE.xml --cube N -o REF.exr [--samples S] [--env ENV]\n"
-    "       [-D name=value ...] [--threads T] [--device SEL]";
+    "relight reference SCENE.xml --cube N -o REF.exr [--samples S | --aa-max S --aa-tolerance T]\n"
+    "       [--env ENV] [-D name=value ...] [--threads T] [--device SEL]";
 
 int cmd_reference(int argc, char **argv)
 {
@@ -28,7 +28,9 @@ int cmd_reference(int argc, char **argv)
             printf("usage: %s\n"
                    "Renders SCENE by brute force: per pixel sample, the camera ray's hit point is\n"
                    "lit by every texel of the N x N cubemap of the environment (each of its S x S\n"
-                   "sub-cells, with visibility), the background is the environment itself. --env\n"
+                   "sub-cells, with visibility), the background is the environment itself. The pixel\n"
+                   "pattern is the precompute's: adaptive by default (--aa-max, --aa-tolerance), or\n"
+                   "--samples S. --env\n"
                    "replaces the scene's environment image (its to_world and scale still apply).\n",
                    USAGE);
             goto done;
@@ -51,6 +53,8 @@ int cmd_reference(int argc, char **argv)
 
     ro.cube = sa.cube;
     if (sa.samples) ro.samples = sa.samples;
+    if (sa.aa_max) ro.aa_max = sa.aa_max;
+    if (sa.aa_tolerance_set) ro.aa_tolerance = sa.aa_tolerance;
     if (sa.threads) ro.threads = sa.threads;
     wl_context ctx;
     if (cli_context(device, &ctx) != CLI_OK) {
@@ -80,8 +84,14 @@ int cmd_reference(int argc, char **argv)
     if (r == WL_OK && rgb) r = wl_image_write(ctx, out, rgb, info.width, info.height, 0.0f);
     if (r != WL_OK) rc = cli_fail(ctx, r, "reference");
     else if (rgb)
-        printf("%s: %ux%u, cube 6x%ux%u, %u samples/pixel -> %s\n", scene_path, info.width,
-               info.height, ro.cube, ro.cube, ro.samples * ro.samples, out);
+    {
+        if (ro.samples)
+            printf("%s: %ux%u, cube 6x%ux%u, %u samples/pixel -> %s\n", scene_path, info.width,
+                   info.height, ro.cube, ro.cube, ro.samples * ro.samples, out);
+        else
+            printf("%s: %ux%u, cube 6x%ux%u, adaptive samples (as precompute's) -> %s\n", scene_path,
+                   info.width, info.height, ro.cube, ro.cube, out);
+    }
     free(rgb);
     wl_environment_release(env);
     wl_scene_release(scene);

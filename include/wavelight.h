@@ -541,10 +541,11 @@ typedef struct wl_precompute_options {
     void *rows_user;
     unsigned sh_terms;      /* (later) K = L^2 <= 1024: also project every row onto K real SH into
                                out_path + ".sh" (wl_sh_transport_load); 0: no ".sh" */
-    /* The adaptive pattern (samples 0, image mode; docs/PRECOMPUTE.md): 1 sample per pixel, or
-     * aa_max x aa_max where the pixel's probes disagree by more than aa_tolerance. */
-    unsigned aa_max;        /* in [2, WL_MAX_SAMPLES]; 0 means 4 */
-    double aa_tolerance;    /* relative L1 spread of the probes' coarse transport; < 0: 0.25 */
+    /* The adaptive pattern (samples 0, image mode; docs/PRECOMPUTE.md): 2 samples of the
+     * aa_max x aa_max grid per pixel, all of them at silhouettes and material edges and where
+     * the two samples' rows differ by more than aa_tolerance (relative L1). */
+    unsigned aa_max;        /* M in [2, WL_MAX_SAMPLES]; 0 means 4 */
+    double aa_tolerance;    /* < 0 means 0.05 */
 } wl_precompute_options;
 
 #define WL_PRECOMPUTE_OPTIONS_DEFAULT \
@@ -559,8 +560,10 @@ typedef struct wl_precompute_stats {
     double trace_s;            /* wall time of the row phase: tracing, overlapped with encoding */
     double encode_s;           /* time in the encoder and the journal (overlaps trace_s) */
     double total_s;
-    uint64_t refined_pixels;   /* adaptive pattern: pixels given aa_max x aa_max samples */
-    uint64_t probe_rays;       /* adaptive pattern: the probes' camera and occlusion rays */
+    /* The adaptive pattern, over the pixels this run traced (docs/PRECOMPUTE.md): */
+    uint64_t probe_pixels;     /* covered by one albedo: started from the two probe samples */
+    uint64_t refined_pixels;   /* of those, the ones whose probes disagreed: all M x M samples */
+    uint64_t edge_pixels;      /* with rows but not one albedo throughout: all M x M samples */
 } wl_precompute_stats;
 
 /* Precomputes the transport of scene into out_path (a .wlt, written atomically by the file

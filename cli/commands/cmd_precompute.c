@@ -37,8 +37,9 @@ int cmd_precompute(int argc, char **argv)
                    "scene's camera, S x S samples per pixel, diffuse and roughconductor) or vertex\n"
                    "mode (one row per mesh vertex, diffuse). Writes T.wlt and T.wlt.miss (image)\n"
                    "or T.wlt.ply (vertex). Defaults: --cube 32 --threshold 0.0015 (docs/TRANSPORT.md), and\n"
-                   "adaptive pixel samples: 1 per pixel, --aa-max x --aa-max (4) where the pixel's probes\n"
-                   "disagree by more than --aa-tolerance (0.25); --samples S fixes S x S per pixel\n"
+                   "adaptive pixel samples: 2 of an --aa-max x --aa-max (4) grid per pixel, all of them at\n"
+                   "silhouettes and material edges and where the 2 rows differ by more than\n"
+                   "--aa-tolerance (0.05, relative L1); --samples S fixes S x S per pixel\n"
                    "(docs/PRECOMPUTE.md). Vertex mode: --samples S sub-cells per texel edge (1).\n"
                    "--sh K also projects every row onto K = L^2 spherical harmonics (K <= 1024) into\n"
                    "T.wlt.sh, the SH baseline (wl_relight_sh).\n"
@@ -133,9 +134,11 @@ int cmd_precompute(int argc, char **argv)
         printf("\n");
         if (!po.samples && po.mode == WL_TRANSPORT_IMAGE) {
             unsigned m = po.aa_max ? po.aa_max : 4;
-            printf("adaptive: %llu pixels refined to %ux%u samples (tolerance %g), the others 1; "
-                   "%llu probe rays\n", (unsigned long long)st.refined_pixels, m, m,
-                   po.aa_tolerance < 0 ? 0.25 : po.aa_tolerance, (unsigned long long)st.probe_rays);
+            printf("adaptive (tolerance %g): %llu pixels from 2 of %ux%u samples, %llu refined to all "
+                   "%u; %llu edge pixels with all %u\n", po.aa_tolerance < 0 ? 0.05 : po.aa_tolerance,
+                   (unsigned long long)(st.probe_pixels - st.refined_pixels), m, m,
+                   (unsigned long long)st.refined_pixels, m * m, (unsigned long long)st.edge_pixels,
+                   m * m);
         }
         printf("rays: %llu camera, %llu occlusion; %.3g occlusion rays/s over the row computation, "
                "%.3g over the whole run\n",
@@ -157,9 +160,14 @@ int cmd_precompute(int argc, char **argv)
         if (r != WL_OK) {
             rc = cli_fail(ctx, r, "bench-rays");
         } else {
-            printf("bench-rays: relight precompute %s --bench-rays (cube %u, S %u), %u threads, "
+            char pattern[32];
+            if (po.samples || po.mode == WL_TRANSPORT_VERTEX)
+                snprintf(pattern, sizeof pattern, "S %u", po.samples ? po.samples : 1);
+            else
+                snprintf(pattern, sizeof pattern, "adaptive");
+            printf("bench-rays: relight precompute %s --bench-rays (cube %u, %s), %u threads, "
                    "first %llu pixels, %llu occlusion rays\n",
-                   scene_path, po.cube ? po.cube : 32, po.samples ? po.samples : 1, b.threads,
+                   scene_path, po.cube ? po.cube : 32, pattern, b.threads,
                    (unsigned long long)b.pixels, (unsigned long long)b.rays);
             printf("bench-rays: precompute %.4g rays/s (%.3f s), raw rtcOccluded1 loop %.4g rays/s "
                    "(%.3f s): %.1f%% of raw\n",

@@ -1,5 +1,5 @@
-/* The ".miss" side file (lib/formats/miss.h, docs/FORMATS.md): META (film, S, job, camera),
- * MASK (a u64 per pixel) and SAMP (the pixel's S, a u8 per pixel) in the library's container. No device and no context: it is fuzzed
+/* The ".miss" side file (lib/formats/miss.h, docs/FORMATS.md): META (film, S, job, camera) and
+ * MASK (a u64 per pixel) in the library's container. No device and no context: it is fuzzed
  * alone (tests/fuzz/fuzz_miss.c). */
 #include <stdio.h>
 #include <stdlib.h>
@@ -8,7 +8,7 @@
 #include "formats/miss.h"
 #include "io/bytes.h"
 
-enum { S_META, S_MASK, S_SAMP, S_COUNT };
+enum { S_META, S_MASK, S_COUNT };
 #define ALIGN 64u
 static const wl_container_spec SPEC = {
     .magic = WL_MISS_MAGIC, .version = WL_MISS_VERSION, .align = ALIGN,
@@ -54,25 +54,19 @@ wl_result wl_miss_parse(const uint8_t *d, size_t size, wl_miss_view *v, wl_io_er
         if (m[i]) return wl_io_fail(err, WL_ERROR_BAD_DATA, "META: reserved byte %zu is not zero", i);
     const uint64_t pixels = (uint64_t)v->width * v->height;
     if ((r = wl_container_get(&cv, "MASK", 8 * pixels, &v->masks, NULL, err)) != WL_OK) return r;
-    if ((r = wl_container_get(&cv, "SAMP", pixels, &v->spp, NULL, err)) != WL_OK) return r;
-    for (uint64_t p = 0; p < pixels; p++) {
-        unsigned S = v->spp[p], L = S * S;
-        if (S < 1 || S > v->S)
-            return wl_io_fail(err, WL_ERROR_BAD_DATA, "pixel %llu: %u samples per edge is not in [1, %u]",
-                              (unsigned long long)p, S, v->S);
-        uint64_t all = L == 64 ? ~0ull : (1ull << L) - 1;
+    unsigned L = v->S * v->S;
+    uint64_t all = L == 64 ? ~0ull : (1ull << L) - 1;
+    for (uint64_t p = 0; p < pixels; p++)
         if (wl_get64(v->masks, 8 * p) & ~all)
             return wl_io_fail(err, WL_ERROR_BAD_DATA, "pixel %llu: a miss bit past the %u samples",
                               (unsigned long long)p, L);
-    }
     return WL_OK;
 }
 
 wl_result wl_miss_write(const char *path, const wl_miss_view *v, wl_io_error *err)
 {
     const uint64_t pixels = (uint64_t)v->width * v->height;
-    const wl_container_decl decl[S_COUNT] = {{"META", WL_MISS_META_BYTES}, {"MASK", 8 * pixels},
-                                             {"SAMP", pixels}};
+    const wl_container_decl decl[S_COUNT] = {{"META", WL_MISS_META_BYTES}, {"MASK", 8 * pixels}};
     uint8_t m[WL_MISS_META_BYTES];
     memset(m, 0, sizeof m);
     wl_put32(m, 0, v->width);
@@ -91,6 +85,5 @@ wl_result wl_miss_write(const char *path, const wl_miss_view *v, wl_io_error *er
     if (r != WL_OK) return r;
     wl_container_put(w, S_META, m, sizeof m);
     wl_container_put(w, S_MASK, v->masks, (size_t)(8 * pixels));
-    wl_container_put(w, S_SAMP, v->spp, (size_t)pixels);
     return wl_container_commit(w, err);
 }

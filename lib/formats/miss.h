@@ -12,20 +12,19 @@
 #include "scene/scene.h"
 
 #define WL_MISS_MAGIC "WLMISS01" /* version 1 had the same magic and its version at byte 8 */
-#define WL_MISS_VERSION 3u       /* 2: in the library's container (docs/FORMATS.md); 3: SAMP */
+#define WL_MISS_VERSION 2u       /* 2: in the library's container (docs/FORMATS.md) */
 #define WL_MISS_META_BYTES 256u
 
 /* A .miss file: what the writer is given, and what the parser finds (pointers into its bytes). */
 typedef struct wl_miss_view {
-    unsigned width, height, S; /* pixels, the largest samples per pixel edge */
+    unsigned width, height, S; /* pixels, samples per pixel edge */
     uint64_t job_hash;
     wl_camera camera;          /* the precompute's, checked by wl_camera_problem */
     const uint8_t *masks;      /* width * height u64: bit j set = sample j missed */
-    const uint8_t *spp;        /* width * height u8: the pixel's S, in [1, S] (its S x S samples) */
 } wl_miss_view;
 
 /* Checks everything a reader relies on: the frame, META, S in [1, WL_MAX_SAMPLES], the camera,
- * every pixel's S in [1, S], no mask bit past its S^2. On failure err holds the code and a message for the caller to prefix
+ * no mask bit past S^2. On failure err holds the code and a message for the caller to prefix
  * with the path. */
 wl_result wl_miss_parse(const uint8_t *data, size_t size, wl_miss_view *v, wl_io_error *err);
 /* Maps path and parses it (lib/formats/miss_info.c, in the library target): on success *v points

@@ -24,7 +24,6 @@ typedef struct wl_output_job {
     int resume;
     const wl_wlt_meta *meta;   /* the .wlt's META */
     const uint64_t *miss;      /* image mode: per pixel, bit j = sample j missed (the prepass's) */
-    const uint8_t *spp;        /* image mode: per pixel, its S (S x S samples) */
 } wl_output_job;
 
 /* rows_done: on open, the rows the output holds already (a resumed journal), which it need not

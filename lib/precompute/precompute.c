@@ -39,7 +39,8 @@ typedef struct worker {
     double *acc;
     unsigned acc_groups;
     uint64_t occlusion_rays, camera_rays;
-    uint64_t probe_camera, probe_occlusion, refined; /* the adaptive pattern's prepass */
+    uint64_t probe_pixels, refined_pixels, edge_pixels; /* the adaptive pattern's */
+    double *probe_rows;         /* adaptive: WL_AA_PROBES rows of N */
     /* The benchmark's recorder: the occlusion rays as traced, in order. */
     RTCRay *rec;
     size_t rec_count, rec_cap;
@@ -52,13 +53,12 @@ struct job {
     const struct wl_scene_t *s;
     wl_rays rays;
     int32_t mode;
-    unsigned n, S, L, threads;  /* S, L: vertex mode and a fixed pattern (image mode: spp) */
+    unsigned n, S, L, threads;  /* image mode: S = the pattern's grid (wl_aa) */
     size_t N;
     wl_aa aa;                   /* image mode: the pixel pattern (lib/trace/aa.c) */
-    wl_subcell *cells;          /* vertex mode: [L][N] */
-    wl_subcell *cells_s[WL_MAX_SAMPLES + 1]; /* image mode: [D^2][N] for each D sub-cells per
-                                                texel edge a pixel uses (wl_aa_subcells) */
-    uint8_t *spp;               /* image: per pixel, its S */
+    unsigned D;                 /* sub-cells per texel edge: S, or 1 (adaptive) */
+    wl_subcell *cells;          /* [D^2][N] */
+    uint8_t *probe;             /* adaptive: per pixel, 1 for a probe pixel */
     unsigned width, height;
     size_t units;               /* pixels or vertices */
     uint32_t *order;            /* image: sequence index -> pixel (block order) */
@@ -146,11 +146,10 @@ static unsigned group_of(groups *g, const double a[3])
 }
 
 /* Traces sample j of pixel p; on a hit fills *sh and assigns its group (in first-seen order). */
-static int pixel_sample(const job *jb, uint32_t p, unsigned S, unsigned j, sample_hit *sh,
-                        groups *g)
+static int pixel_sample(const job *jb, uint32_t p, unsigned j, sample_hit *sh, groups *g)
 {
     double px, py;
-    wl_pixel_sample(p % jb->width, p / jb->width, jb->width, S, j, &px, &py);
+    wl_pixel_sample(p % jb->width, p / jb->width, jb->width, jb->S, j, &px, &py);
     if (!wl_rays_camera(&jb->rays, px, py, &sh->h, NULL)) return 0;
     sh->mat = &jb->s->materials[sh->h.material].m;
     double cw = sh->h.wi[0] * sh->h.ns[0] + sh->h.wi[1] * sh->h.ns[1] + sh->h.wi[2] * sh->h.ns[2];
@@ -162,27 +161,32 @@ static int pixel_sample(const job *jb, uint32_t p, unsigned S, unsigned j, sampl
 
 /* ---- Rows ----------------------------------------------------------------------------------- */
 
+/* The benchmark's recorder: the packet's rays, as traced. */
+static void record_packet(void *user, const wl_packet *pk)
+{
+    worker *w = user;
+    for (unsigned k = 0; k < pk->count; k++) {
+        if (w->rec_count == w->rec_cap) break;
+        RTCRay *r = &w->rec[w->rec_count++];
+        r->org_x = pk->ray.org_x[k];
+        r->org_y = pk->ray.org_y[k];
+        r->org_z = pk->ray.org_z[k];
+        r->dir_x = pk->ray.dir_x[k];
+        r->dir_y = pk->ray.dir_y[k];
+        r->dir_z = pk->ray.dir_z[k];
+        r->tnear = 0.0f;
+        r->tfar = INFINITY;
+        r->time = 0.0f;
+        r->mask = 0xffffffffu;
+        r->id = k;
+        r->flags = 0;
+    }
+}
+
 static void flush_packet(const job *jb, worker *w, wl_packet *pk, double *acc)
 {
     if (!pk->count) return;
-    if (w->record) {
-        for (unsigned k = 0; k < pk->count; k++) {
-            if (w->rec_count == w->rec_cap) break;
-            RTCRay *r = &w->rec[w->rec_count++];
-            r->org_x = pk->ray.org_x[k];
-            r->org_y = pk->ray.org_y[k];
-            r->org_z = pk->ray.org_z[k];
-            r->dir_x = pk->ray.dir_x[k];
-            r->dir_y = pk->ray.dir_y[k];
-            r->dir_z = pk->ray.dir_z[k];
-            r->tnear = 0.0f;
-            r->tfar = INFINITY;
-            r->time = 0.0f;
-            r->mask = 0xffffffffu;
-            r->id = k;
-            r->flags = 0;
-        }
-    }
+    if (w->record) record_packet(w, pk);
     wl_packet_trace(&jb->rays, pk);
     for (unsigned k = 0; k < pk->count; k++)
         if (pk->ray.tfar[k] >= 0.0f) acc[pk->texel[k]] += pk->weight[k];
@@ -206,9 +210,8 @@ static void add_lane(wl_packet *pk, const float o[3], const float d[3], uint32_t
 /* acc += sum over texels of scale V f Omega for the sub-cells of the tables [j0, j0 + tables):
  * table j holds, per texel, the sub-cell that pixel sample j uses, so (j, 1, 1) is sample j's own
  * sub-cell of every texel and (0, S^2, 1 / S^2) every sub-cell of every texel. */
-static void accumulate_sample(const job *jb, worker *w, const sample_hit *sh,
-                              const wl_subcell *table, unsigned j0, unsigned tables, double scale,
-                              double *acc)
+static void accumulate_sample(const job *jb, worker *w, const sample_hit *sh, unsigned j0,
+                              unsigned tables, double scale, double *acc)
 {
     float above[3], below[3];
     wl_rays_origins(&jb->rays, &sh->h, above, below);
@@ -216,7 +219,7 @@ static void accumulate_sample(const job *jb, worker *w, const sample_hit *sh,
     wl_packet pk;
     pk.count = 0;
     for (unsigned j = j0; j < j0 + tables; j++) {
-        const wl_subcell *cells = table + (size_t)j * jb->N;
+        const wl_subcell *cells = jb->cells + (size_t)j * jb->N;
         for (size_t t = 0; t < jb->N; t++) {
             const wl_subcell *c = &cells[t];
             double d[3] = {c->d[0], c->d[1], c->d[2]};
@@ -261,6 +264,40 @@ static uint32_t vertex_material(const struct wl_scene_t *s, uint32_t v)
     return 0;
 }
 
+/* A probe pixel of the adaptive pattern (lib/trace/aa.c): the rows of its two corner samples
+ * (wl_aa_sample_row, the computation the reference's decision reads too) and, where they
+ * disagree, every other sample of the grid; each sample at weight 1 / (samples taken). */
+static int probe_rows(job *jb, worker *w, uint32_t p, groups *g, double *acc)
+{
+    const size_t N = jb->N;
+    sample_hit sh[WL_AA_PROBES];
+    for (unsigned k = 0; k < WL_AA_PROBES; k++) {
+        w->camera_rays++;
+        if (!pixel_sample(jb, p, wl_aa_probe(&jb->aa, k), &sh[k], g)) return 0;
+        wl_aa_sample_row(&jb->rays, &sh[k].h, jb->cells, N, w->probe_rows + k * N,
+                         &w->occlusion_rays, w->record ? record_packet : NULL, w);
+    }
+    if (g->count != 1) return 0; /* cannot happen: the prepass saw one albedo */
+    const double *a = w->probe_rows, *b = w->probe_rows + N;
+    w->probe_pixels++;
+    if (!wl_aa_refine(&jb->aa, a, b, N)) {
+        for (size_t t = 0; t < N; t++) acc[t] = 0.5 * (a[t] + b[t]);
+        g->members[0] = jb->L;
+        return 1;
+    }
+    w->refined_pixels++;
+    const double wgt = 1.0 / jb->L;
+    for (size_t t = 0; t < N; t++) acc[t] = wgt * (a[t] + b[t]);
+    for (unsigned j = 1; j + 1 < jb->L; j++) {
+        sample_hit s1;
+        w->camera_rays++;
+        if (!pixel_sample(jb, p, j, &s1, g) || g->count != 1) return 0;
+        accumulate_sample(jb, w, &s1, 0, 1, wgt, acc);
+    }
+    g->members[0] = jb->L;
+    return 1;
+}
+
 static int ensure_acc(const job *jb, worker *w, unsigned groups_needed)
 {
     if (groups_needed <= w->acc_groups) return 1;
@@ -295,14 +332,20 @@ static void unit_rows(job *jb, worker *w, chunk_task *ct, size_t k)
         accumulate_vertex(jb, w, unit, w->acc);
     } else {
         unit = jb->order[k];
-        const unsigned S = jb->spp[unit], L = S * S, D = wl_aa_subcells(&jb->aa, S), LD = D * D;
-        const wl_subcell *table = jb->cells_s[D];
+        if (jb->probe && jb->probe[unit]) {
+            if (!probe_rows(jb, w, unit, &g, w->acc)) {
+                w->failed = 1;
+                return;
+            }
+            goto store;
+        }
+        if (jb->aa.adaptive) w->edge_pixels++;
         /* The camera rays first: a sample's rule depends on its group's final size. */
         sample_hit sh[64];
         uint64_t hit = 0;
-        for (unsigned j = 0; j < L; j++) {
+        for (unsigned j = 0; j < jb->L; j++) {
             w->camera_rays++;
-            if (!pixel_sample(jb, unit, S, j, &sh[j], &g)) continue;
+            if (!pixel_sample(jb, unit, j, &sh[j], &g)) continue;
             if (sh[j].group >= count) { /* cannot happen: the prepass traced the same rays */
                 w->failed = 1;
                 return;
@@ -310,20 +353,21 @@ static void unit_rows(job *jb, worker *w, chunk_task *ct, size_t k)
             hit |= 1ull << j;
         }
         /* A group of all S^2 samples (a fully covered pixel of one material): sample j takes one
-         * of the D^2 sub-cells per texel at weight D^2 / S^2 (D = S: the S^2 samples take every
-         * sub-cell once; D = 1: the texel centre). A smaller group (silhouettes, material
-         * edges): each of its samples takes every sub-cell at weight 1 / S^2, so the row is the
-         * reference's integral over exactly those samples (docs/PRECOMPUTE.md). */
-        for (unsigned j = 0; j < L; j++) {
+         * sub-cell per texel, the S^2 samples every sub-cell once. A smaller group (silhouettes,
+         * material edges): each of its samples takes every sub-cell at weight 1 / S^2, so the row
+         * is the reference's integral over exactly those samples (docs/PRECOMPUTE.md). With one
+         * sub-cell per texel (the adaptive pattern's texel centres) both rules are weight 1 / S^2. */
+        const unsigned LD = jb->D * jb->D;
+        for (unsigned j = 0; j < jb->L; j++) {
             if (!(hit >> j & 1)) continue;
             double *acc = w->acc + (size_t)sh[j].group * N;
-            if (g.members[sh[j].group] == L)
-                accumulate_sample(jb, w, &sh[j], table, j % LD, 1, (double)LD / L, acc);
+            if (g.members[sh[j].group] == jb->L)
+                accumulate_sample(jb, w, &sh[j], j % LD, 1, (double)LD / jb->L, acc);
             else
-                accumulate_sample(jb, w, &sh[j], table, 0, LD, 1.0 / L, acc);
+                accumulate_sample(jb, w, &sh[j], 0, LD, 1.0 / jb->L, acc);
         }
     }
-    const unsigned L = jb->mode == WL_TRANSPORT_VERTEX ? jb->L : (unsigned)jb->spp[unit] * jb->spp[unit];
+store:
     for (unsigned r = 0; r < count; r++) {
         uint64_t row = first + r;
         if (row < ct->lo || row >= ct->hi) continue;
@@ -334,7 +378,7 @@ static void unit_rows(job *jb, worker *w, chunk_task *ct, size_t k)
         wl_precompute_row *in = &ct->info[at];
         in->pixel = unit;
         for (int c = 0; c < 3; c++) in->albedo[c] = (float)g.albedo[r][c];
-        in->coverage = (float)((double)g.members[r] / L);
+        in->coverage = (float)((double)g.members[r] / jb->L);
     }
 }
 
@@ -363,18 +407,23 @@ static void prepass_worker(void *shared, unsigned k)
         size_t hi = lo + PREPASS_BATCH < jb->units ? lo + PREPASS_BATCH : jb->units;
         for (size_t u = lo; u < hi; u++) {
             uint32_t p = jb->order[u];
-            /* The pattern first (lib/trace/aa.c, the rule the reference follows too). */
-            unsigned S = wl_aa_pixel_samples(&jb->aa, &jb->rays, p % jb->width, p / jb->width,
-                                             jb->width, &w->probe_camera, &w->probe_occlusion);
-            w->refined += jb->aa.max && S == jb->aa.max;
-            jb->spp[p] = (uint8_t)S;
+            /* The adaptive pattern's probe pixels (lib/trace/aa.c): one row, no miss. */
+            if (jb->probe) {
+                jb->probe[p] = (uint8_t)wl_aa_probe_pixel(&jb->aa, &jb->rays, p % jb->width,
+                                                          p / jb->width, jb->width, &w->camera_rays);
+                if (jb->probe[p]) {
+                    jb->row_count[u] = 1;
+                    jb->miss[p] = 0;
+                    continue;
+                }
+            }
             groups g;
             g.count = 0;
             uint64_t miss = 0;
-            for (unsigned j = 0; j < S * S; j++) {
+            for (unsigned j = 0; j < jb->L; j++) {
                 sample_hit sh;
                 w->camera_rays++;
-                if (!pixel_sample(jb, p, S, j, &sh, &g)) miss |= 1ull << j;
+                if (!pixel_sample(jb, p, j, &sh, &g)) miss |= 1ull << j;
             }
             jb->row_count[u] = (uint8_t)g.count;
             jb->miss[p] = miss;
@@ -425,9 +474,8 @@ static uint64_t job_hash(const job *jb, float threshold, unsigned chunk_rows)
     h = fnv(h, "wavelight precompute 1", 22);
     uint32_t par[6] = {(uint32_t)jb->mode, jb->n, jb->S, chunk_rows, jb->width, jb->height};
     h = fnv(h, par, sizeof par);
-    if (jb->aa.max) { /* the adaptive pattern (S = 0): its options decide every pixel's S */
-        uint32_t aa[2] = {jb->aa.base, jb->aa.max};
-        h = fnv(h, aa, sizeof aa);
+    if (jb->aa.adaptive) { /* its tolerance decides which pixels take every sample */
+        h = fnv(h, "adaptive", 8);
         h = fnv_d(h, jb->aa.tolerance);
     }
     h = fnv(h, &threshold, sizeof threshold);
@@ -456,13 +504,12 @@ static void job_free(job *jb)
     if (jb->workers)
         for (unsigned k = 0; k < jb->threads; k++) {
             free(jb->workers[k].acc);
+            free(jb->workers[k].probe_rows);
             free(jb->workers[k].rec);
         }
     free(jb->workers);
     free(jb->cells);
-    for (unsigned k = 0; k <= WL_MAX_SAMPLES; k++) free(jb->cells_s[k]);
-    free(jb->spp);
-    wl_aa_free(&jb->aa);
+    free(jb->probe);
     free(jb->order);
     free(jb->row_count);
     free(jb->row_first);
@@ -523,8 +570,12 @@ static wl_result job_init(job *jb, const struct wl_scene_t *s, const wl_precompu
     wl_context ctx = s->ctx;
     jb->mode = o->mode;
     jb->n = o->cube;
-    jb->S = o->samples; /* 0: adaptive */
-    jb->L = o->samples * o->samples;
+    if (wl_aa_init(&jb->aa, o->samples, o->aa_max, o->aa_tolerance))
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "precompute: bad pixel pattern options");
+    if (jb->mode == WL_TRANSPORT_VERTEX) jb->aa.adaptive = 0;
+    jb->S = jb->aa.S;
+    jb->D = wl_aa_subcells(&jb->aa);
+    jb->L = jb->S * jb->S;
     jb->N = (size_t)6 * jb->n * jb->n;
     jb->threads = o->threads;
     WL_CHECK(check_materials(s, jb->mode));
@@ -542,29 +593,25 @@ static wl_result job_init(job *jb, const struct wl_scene_t *s, const wl_precompu
     /* A fixed fraction of the scene: clears the flat triangles around a smooth vertex normal
      * well beyond float error, and stays far below any feature one would want to see. */
     jb->vertex_eps = 1e-4 * jb->rays.extent;
-    int tables = 1;
-    if (jb->mode == WL_TRANSPORT_VERTEX) {
-        tables = (jb->cells = wl_subcells_by_sample(jb->n, jb->S)) != NULL;
-    } else {
-        const char *why = wl_aa_init(&jb->aa, o->samples, o->aa_max, o->aa_tolerance);
-        if (why) return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "pixel pattern: %s", why);
-        unsigned used[2] = {wl_aa_subcells(&jb->aa, jb->aa.base),
-                            jb->aa.max ? wl_aa_subcells(&jb->aa, jb->aa.max) : 0};
-        for (int k = 0; k < 2; k++)
-            if (used[k] && !jb->cells_s[used[k]])
-                tables &= (jb->cells_s[used[k]] = wl_subcells_by_sample(jb->n, used[k])) != NULL;
-    }
+    jb->cells = wl_subcells_by_sample(jb->n, jb->D);
     jb->workers = calloc(jb->threads, sizeof *jb->workers);
     jb->row_count = calloc(jb->units ? jb->units : 1, 1);
     jb->row_first = calloc(jb->units + 1, sizeof *jb->row_first);
-    if (!tables || !jb->workers || !jb->row_count || !jb->row_first)
+    if (!jb->cells || !jb->workers || !jb->row_count || !jb->row_first)
         return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory for the precompute tables");
+    if (jb->aa.adaptive) {
+        jb->probe = calloc(jb->units ? jb->units : 1, 1);
+        int ok = jb->probe != NULL;
+        for (unsigned k = 0; ok && k < jb->threads; k++)
+            ok = (jb->workers[k].probe_rows = malloc(WL_AA_PROBES * jb->N * sizeof(double))) != NULL;
+        if (!ok)
+            return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory for the probe rows");
+    }
     double t0 = wl_now();
     if (jb->mode == WL_TRANSPORT_IMAGE) {
         jb->order = malloc(jb->units * sizeof *jb->order);
         jb->miss = calloc(jb->units, sizeof *jb->miss);
-        jb->spp = calloc(jb->units, 1);
-        if (!jb->order || !jb->miss || !jb->spp)
+        if (!jb->order || !jb->miss)
             return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory for %zu pixels",
                            jb->units);
         block_order(jb->width, jb->height, jb->order);
@@ -673,7 +720,7 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
     wl_context ctx = s->ctx;
     if (stats)
         WL_CHECK(wl_options_check(ctx, "wl_precompute: stats", "wl_precompute_stats", stats,
-                                  sizeof *stats, offsetof(wl_precompute_stats, refined_pixels)));
+                                  sizeof *stats, offsetof(wl_precompute_stats, probe_pixels)));
     wl_precompute_options o;
     WL_CHECK(parse_options(ctx, opts, &o));
     wl_precompute_stats st;
@@ -702,10 +749,9 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
      * keep at most the rows it kept, and the first row traced is the fewest any of them holds. */
     wl_wlt_meta meta;
     fill_meta(&jb, &o, hash, &meta);
-    const wl_output_job oj = {ctx, s, out_path, jb.mode, jb.n, jb.width, jb.height,
-                              jb.mode == WL_TRANSPORT_IMAGE ? wl_aa_max_samples(&jb.aa) : jb.S,
+    const wl_output_job oj = {ctx, s, out_path, jb.mode, jb.n, jb.width, jb.height, jb.S,
                               o.chunk_rows, o.sh_terms, jb.total_rows, hash, o.resume, &meta,
-                              jb.miss, jb.spp};
+                              jb.miss};
     wl_output *outs = calloc(wl_transport_output_count, sizeof *outs);
     unsigned nout = 0;
     if (r == WL_OK && !outs) r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
@@ -789,10 +835,9 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
     for (unsigned k = 0; jb.workers && k < jb.threads; k++) {
         st.camera_rays += jb.workers[k].camera_rays;
         st.occlusion_rays += jb.workers[k].occlusion_rays;
-        st.camera_rays += jb.workers[k].probe_camera;
-        st.occlusion_rays += jb.workers[k].probe_occlusion;
-        st.probe_rays += jb.workers[k].probe_camera + jb.workers[k].probe_occlusion;
-        st.refined_pixels += jb.workers[k].refined;
+        st.probe_pixels += jb.workers[k].probe_pixels;
+        st.refined_pixels += jb.workers[k].refined_pixels;
+        st.edge_pixels += jb.workers[k].edge_pixels;
     }
     st.rows = jb.total_rows;
     st.total_s = wl_now() - t_start;
@@ -856,9 +901,7 @@ wl_result wl_bench_rays(wl_scene scene, const wl_precompute_options *opts, uint6
     none.jb = &jb;
     worker *w0 = r == WL_OK ? &jb.workers[0] : NULL;
     if (r == WL_OK) {
-        const unsigned Sm = wl_aa_max_samples(&jb.aa), Dm = wl_aa_subcells(&jb.aa, Sm);
-        size_t per_unit = (size_t)Sm * Sm * Dm * Dm * jb.N; /* an edge pixel's every sub-cell */
-        if (jb.mode == WL_TRANSPORT_VERTEX) per_unit = (size_t)jb.L * jb.N;
+        size_t per_unit = (size_t)jb.L * jb.D * jb.D * jb.N; /* an edge pixel's every sub-cell */
         w0->rec_cap = (size_t)max_rays + per_unit;
         w0->rec = malloc(w0->rec_cap * sizeof *w0->rec);
         if (!w0->rec)

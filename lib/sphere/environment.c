@@ -273,10 +273,11 @@ wl_result wl_background_from_misses(wl_environment env, const char *miss_path, u
     }
     /* The precompute's camera, from the header: the same rays as wl_scene_camera_ray. */
     const wl_camera c = mv.camera;
+    const unsigned S = mv.S;
+    unsigned L = S * S;
     for (unsigned y = 0; y < height; y++)
         for (unsigned x = 0; x < width; x++) {
             size_t p = (size_t)y * width + x;
-            const unsigned S = mv.spp[p], L = S * S; /* the pixel's own pattern */
             uint64_t mask;
             memcpy(&mask, mv.masks + 8 * p, 8);
             /* A pixel with no rows shows the environment through all of its samples. */

@@ -22,20 +22,20 @@ typedef struct ref_job {
     wl_rays rays;
     wl_environment env;
     const float *cube;    /* lighting, 6 n^2 RGB */
-    unsigned n;
+    unsigned n, S, L, D;  /* the grid's S x S samples, D x D sub-cells per texel */
     size_t N;
     wl_aa aa;             /* the pixel pattern: the precompute's rule (lib/trace/aa.c) */
-    double *cells[WL_MAX_SAMPLES + 1]; /* per D sub-cells per texel edge a pixel uses
-                                          (wl_aa_subcells): [texel][sub-cell] x {dir, omega} */
+    double *cells;        /* [texel][sub-cell] x {dir[3], omega} */
+    wl_subcell *centres;  /* adaptive: the texel centres, for the decision's probe rows */
+    atomic_int failed;    /* a worker's probe rows did not fit in memory */
     unsigned char *lit;   /* texels with nonzero lighting */
     float *out;
     atomic_uint next;     /* pixel row */
 } ref_job;
 
 /* One pixel sample that hit: sum over every texel and sub-cell of V f Omega L, full RGB BSDF. */
-static void shade_hit(const ref_job *rj, unsigned D, const wl_surface *h, double out[3])
+static void shade_hit(const ref_job *rj, const wl_surface *h, double out[3])
 {
-    const unsigned L = D * D;
     const wl_material *mat = &rj->s->materials[h->material].m;
     float above[3], below[3];
     wl_rays_origins(&rj->rays, h, above, below);
@@ -44,8 +44,9 @@ static void shade_hit(const ref_job *rj, unsigned D, const wl_surface *h, double
         if (!rj->lit[t]) continue; /* V f Omega 0 = 0: no ray needed */
         const float *Lt = rj->cube + 3 * t;
         double sum[3] = {0, 0, 0};
-        for (unsigned s = 0; s < L; s++) {
-            const double *c = rj->cells[D] + ((size_t)t * L + s) * 4;
+        const unsigned LD = rj->D * rj->D;
+        for (unsigned s = 0; s < LD; s++) {
+            const double *c = rj->cells + ((size_t)t * LD + s) * 4;
             double f[3];
             wl_bsdf_eval(mat, h->ns, h->wi, c, f);
             if (!(f[0] > 0 || f[1] > 0 || f[2] > 0)) continue;
@@ -58,32 +59,56 @@ static void shade_hit(const ref_job *rj, unsigned D, const wl_surface *h, double
     }
 }
 
+/* Which samples of its grid pixel (x, y) takes: all, or (a probe pixel of the adaptive pattern
+ * whose probe rows agree, the precompute's decision exactly) its two probes. */
+static int probes_only(const ref_job *rj, unsigned x, unsigned y, double *rows)
+{
+    const unsigned W = rj->s->camera.width;
+    if (!wl_aa_probe_pixel(&rj->aa, &rj->rays, x, y, W, NULL)) return 0;
+    uint64_t rays = 0;
+    for (unsigned k = 0; k < WL_AA_PROBES; k++) {
+        double px, py;
+        wl_surface h;
+        wl_pixel_sample(x, y, W, rj->S, wl_aa_probe(&rj->aa, k), &px, &py);
+        if (!wl_rays_camera(&rj->rays, px, py, &h, NULL)) return 0;
+        wl_aa_sample_row(&rj->rays, &h, rj->centres, rj->N, rows + k * rj->N, &rays, NULL, NULL);
+    }
+    return !wl_aa_refine(&rj->aa, rows, rows + rj->N, rj->N);
+}
+
 static void ref_worker(void *shared, unsigned k)
 {
     (void)k;
     ref_job *rj = shared;
     const unsigned W = rj->s->camera.width, H = rj->s->camera.height;
+    double *rows = NULL;
+    if (rj->aa.adaptive && !(rows = malloc(WL_AA_PROBES * rj->N * sizeof *rows))) {
+        atomic_store(&rj->failed, 1);
+        return;
+    }
     for (;;) {
         unsigned y = atomic_fetch_add(&rj->next, 1);
         if (y >= H) break;
         for (unsigned x = 0; x < W; x++) {
             double acc[3] = {0, 0, 0};
-            const unsigned S = wl_aa_pixel_samples(&rj->aa, &rj->rays, x, y, W, NULL, NULL);
-            const unsigned L = S * S;
-            for (unsigned j = 0; j < L; j++) {
+            const int two = rows && probes_only(rj, x, y, rows);
+            const unsigned taken = two ? WL_AA_PROBES : rj->L;
+            for (unsigned i = 0; i < taken; i++) {
+                const unsigned j = two ? wl_aa_probe(&rj->aa, i) : i;
                 double px, py, dir[3], v[3];
                 wl_surface h;
-                wl_pixel_sample(x, y, W, S, j, &px, &py);
+                wl_pixel_sample(x, y, W, rj->S, j, &px, &py);
                 if (wl_rays_camera(&rj->rays, px, py, &h, dir))
-                    shade_hit(rj, wl_aa_subcells(&rj->aa, S), &h, v);
+                    shade_hit(rj, &h, v);
                 else
                     wl_environment_eval(rj->env, dir, v);
                 for (int c = 0; c < 3; c++) acc[c] += v[c];
             }
             float *o = rj->out + ((size_t)y * W + x) * 3;
-            for (int c = 0; c < 3; c++) o[c] = (float)(acc[c] / L);
+            for (int c = 0; c < 3; c++) o[c] = (float)(acc[c] / taken);
         }
     }
+    free(rows);
 }
 
 wl_result wl_reference_render(wl_scene scene, const wl_reference_options *opts, float *rgb_out)
@@ -103,6 +128,9 @@ wl_result wl_reference_render(wl_scene scene, const wl_reference_options *opts, 
     if (o.samples == 0 && o.aa_max != 0 && (o.aa_max < 2 || o.aa_max > WL_MAX_SAMPLES))
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "aa_max %u is outside [2, %d]", o.aa_max,
                        WL_MAX_SAMPLES);
+    if (o.samples == 0 && !(o.aa_tolerance < 1e30))
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "aa_tolerance %g is not a finite number",
+                       o.aa_tolerance);
     if (o.lighting && wl_cubemap_size(o.lighting) != o.cube)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "the lighting cubemap is %u, not %u",
                        wl_cubemap_size(o.lighting), o.cube);
@@ -110,17 +138,16 @@ wl_result wl_reference_render(wl_scene scene, const wl_reference_options *opts, 
     memset(&rj, 0, sizeof rj);
     rj.s = s;
     rj.n = o.cube;
+    wl_aa_init(&rj.aa, o.samples, o.aa_max, o.aa_tolerance); /* checked above */
+    rj.S = rj.aa.S;
+    rj.L = rj.S * rj.S;
+    rj.D = wl_aa_subcells(&rj.aa);
     rj.N = (size_t)6 * o.cube * o.cube;
     rj.out = rgb_out;
-    const char *why = wl_aa_init(&rj.aa, o.samples, o.aa_max, o.aa_tolerance);
-    if (why) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "reference: pixel pattern: %s", why);
-    const unsigned Dmax = wl_aa_subcells(&rj.aa, wl_aa_max_samples(&rj.aa));
-    if (rj.N * Dmax * Dmax > (size_t)1 << 24) {
-        wl_aa_free(&rj.aa);
+    if (rj.N * rj.D * rj.D > (size_t)1 << 24)
         return wl_fail(ctx, WL_ERROR_UNSUPPORTED,
                        "reference: 6 n^2 S^2 = %zu sub-cells exceed its table limit of 2^24",
-                       rj.N * Dmax * Dmax);
-    }
+                       rj.N * rj.D * rj.D);
     wl_environment own_env = NULL;
     wl_cubemap own_cube = NULL;
     wl_result r = WL_OK;
@@ -130,13 +157,10 @@ wl_result wl_reference_render(wl_scene scene, const wl_reference_options *opts, 
     if (r == WL_OK) r = wl_rays_create(s, &rj.rays);
     if (r == WL_OK) {
         rj.cube = wl_cubemap_data(o.lighting ? o.lighting : own_cube);
-        const unsigned used[2] = {wl_aa_subcells(&rj.aa, rj.aa.base),
-                                  rj.aa.max ? wl_aa_subcells(&rj.aa, rj.aa.max) : 0};
-        for (int k = 0; k < 2; k++)
-            if (used[k] && !rj.cells[used[k]])
-                rj.cells[used[k]] = malloc(rj.N * used[k] * used[k] * 4 * sizeof(double));
+        rj.cells = malloc(rj.N * rj.D * rj.D * 4 * sizeof *rj.cells);
         rj.lit = malloc(rj.N);
-        if (!rj.cells[used[0]] || (used[1] && !rj.cells[used[1]]) || !rj.lit)
+        if (rj.aa.adaptive) rj.centres = wl_subcells_by_sample(rj.n, 1);
+        if (!rj.cells || !rj.lit || (rj.aa.adaptive && !rj.centres))
             r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
     }
     if (r == WL_OK) {
@@ -146,18 +170,19 @@ wl_result wl_reference_render(wl_scene scene, const wl_reference_options *opts, 
                     size_t t = ((size_t)f * rj.n + j) * rj.n + i;
                     const float *Lt = rj.cube + 3 * t;
                     rj.lit[t] = Lt[0] != 0 || Lt[1] != 0 || Lt[2] != 0;
-                    for (unsigned S = 1; S <= WL_MAX_SAMPLES; S++)
-                        for (unsigned q = 0; rj.cells[S] && q < S * S; q++) {
-                            double *c = rj.cells[S] + (t * S * S + q) * 4;
-                            wl_subcell_eval(rj.n, S, f, i, j, q, c, &c[3]);
-                        }
+                    for (unsigned q = 0; q < rj.D * rj.D; q++) {
+                        double *c = rj.cells + (t * rj.D * rj.D + q) * 4;
+                        wl_subcell_eval(rj.n, rj.D, f, i, j, q, c, &c[3]);
+                    }
                 }
         atomic_store(&rj.next, 0);
         wl_parallel_run(o.threads ? o.threads : wl_default_threads(), ref_worker, &rj);
+        if (atomic_load(&rj.failed))
+            r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory for the probe rows");
     }
     wl_rays_destroy(&rj.rays);
-    for (unsigned S = 0; S <= WL_MAX_SAMPLES; S++) free(rj.cells[S]);
-    wl_aa_free(&rj.aa);
+    free(rj.cells);
+    free(rj.centres);
     free(rj.lit);
     wl_cubemap_release(own_cube);
     wl_environment_release(own_env);

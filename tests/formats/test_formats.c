@@ -233,7 +233,6 @@ static void test_miss(void)
     char path[700];
     snprintf(path, sizeof path, "%s/small.wlt.miss", dir);
     uint64_t masks[6] = {0, 1, 0xf, 0, 0x9, 0xe};
-    const uint8_t spp[6] = {2, 1, 2, 2, 2, 2}; /* pixel 1 has one sample (an adaptive pattern) */
     wl_miss_view v;
     memset(&v, 0, sizeof v);
     v.width = 3;
@@ -246,30 +245,14 @@ static void test_miss(void)
     v.camera.near_clip = 0.01;
     v.camera.far_clip = 100;
     v.masks = (const uint8_t *)masks;
-    v.spp = spp;
     wl_io_error e;
     CHECK(wl_miss_write(path, &v, &e) == WL_OK);
     size_t size = 0;
     uint8_t *good = read_all(path, &size);
     wl_miss_view back;
     CHECK(good && wl_miss_parse(good, size, &back, &e) == WL_OK && back.S == 2 &&
-          !memcmp(back.masks, masks, sizeof masks) && !memcmp(back.spp, spp, sizeof spp) &&
-          back.camera.fov_x == 0.7);
+          !memcmp(back.masks, masks, sizeof masks) && back.camera.fov_x == 0.7);
     if (good) corrupt_every_byte(".miss", good, size, parse_miss);
-    free(good);
-    /* A mask bit past the pixel's own S^2 samples, or a pixel S above the file's, is refused. */
-    const uint8_t spp_small[6] = {2, 1, 1, 2, 2, 2}, spp_big[6] = {2, 1, 3, 2, 2, 2};
-    v.spp = spp_small;
-    CHECK(wl_miss_write(path, &v, &e) == WL_OK);
-    good = read_all(path, &size);
-    CHECK(good && wl_miss_parse(good, size, &back, &e) == WL_ERROR_BAD_DATA &&
-          strstr(e.message, "pixel 2: a miss bit past the 1 samples"));
-    free(good);
-    v.spp = spp_big;
-    CHECK(wl_miss_write(path, &v, &e) == WL_OK);
-    good = read_all(path, &size);
-    CHECK(good && wl_miss_parse(good, size, &back, &e) == WL_ERROR_BAD_DATA &&
-          strstr(e.message, "pixel 2: 3 samples per edge is not in [1, 2]"));
     free(good);
 }
 

@@ -141,7 +141,7 @@ static void test_constant_plane(void)
     wl_precompute_options o = opts(WL_TRANSPORT_IMAGE, n, S, &c);
     char out[1200];
     tmp_path(out, sizeof out, "plane.wlt");
-    wl_precompute_stats st = {sizeof st, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    wl_precompute_stats st = {sizeof st, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
     CHECK_OK(ctx, wl_precompute(s, out, &o, &st));
     CHECK(c.rows == 64 && st.rows == 64);
     CHECK(st.occlusion_rays == 64ull * 4 * N / 2); /* the upper hemisphere: half of the sub-cells */
@@ -232,7 +232,7 @@ static void test_closed_box(void)
     wl_scene s = load("closed_box.xml", NULL, 0);
     capture c;
     wl_precompute_options o = opts(WL_TRANSPORT_IMAGE, n, 2, &c);
-    wl_precompute_stats st = {sizeof st, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    wl_precompute_stats st = {sizeof st, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
     CHECK_OK(ctx, wl_precompute(s, NULL, &o, &st));
     CHECK(c.rows == 24);
     CHECK(st.occlusion_rays > 0);
@@ -480,7 +480,7 @@ static void test_resume(unsigned S)
     remove(b);
     wl_precompute_options o = opts(WL_TRANSPORT_IMAGE, 8, S, NULL);
     o.chunk_rows = 32;
-    wl_precompute_stats st = {sizeof st, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    wl_precompute_stats st = {sizeof st, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
     CHECK_OK(ctx, wl_precompute(s, a, &o, &st));
     uint64_t rows = st.rows;
     CHECK(rows > 100 && rows < 256); /* the silhouette leaves some pixels without rows */
@@ -534,7 +534,7 @@ static void test_memory_bound(void)
     tmp_path(out, sizeof out, "big.wlt");
     wl_precompute_options o = opts(WL_TRANSPORT_IMAGE, 32, 1, NULL);
     long before = peak_rss_kb();
-    wl_precompute_stats st = {sizeof st, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    wl_precompute_stats st = {sizeof st, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
     CHECK_OK(ctx, wl_precompute(s, out, &o, &st));
     long grew_mb = (peak_rss_kb() - before) / 1024;
     double dense_mb = 96.0 * 96 * 6 * 32 * 32 * 4 / (1 << 20);

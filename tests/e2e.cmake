@@ -47,7 +47,7 @@ if(WL_PYTHON)
   endif()
 endif()
 if(_wl_mitsuba)
-  foreach(c const hdri)
+  foreach(c const hdri adaptive)
     wl_add_e2e_test(e2e_mitsuba_${c} SCRIPT e2e_mitsuba.cmake LABELS mitsuba NODATA
       DEFS -DCASE=${c} -DPYTHON=${WL_PYTHON})
   endforeach()

@@ -483,7 +483,15 @@ static void test_resume(unsigned S)
     wl_precompute_stats st = {sizeof st, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
     CHECK_OK(ctx, wl_precompute(s, a, &o, &st));
     uint64_t rows = st.rows;
-    CHECK(rows > 100 && rows < 256); /* the silhouette leaves some pixels without rows */
+    /* The silhouette leaves some pixels without rows (adaptive: every pixel has one of its 16
+     * samples on the plane) */
+    CHECK(rows > 100 && (rows < 256 || (S == 0 && rows == 256)));
+    if (S == 0) {
+        /* Adaptive: the flat unoccluded plane looks the same from every point, so no probe pixel
+         * refines; the pixels with rows are probe pixels or edge pixels. */
+        CHECK(st.refined_pixels == 0 && st.edge_pixels > 0 && st.probe_pixels > 0);
+        CHECK(st.probe_pixels + st.edge_pixels == rows); /* one albedo: one row per pixel */
+    }
 
     /* "Killed" after three chunks: the journal keeps them. */
     stopper stop = {96};
@@ -492,6 +500,14 @@ static void test_resume(unsigned S)
     CHECK_ERR(ctx, wl_precompute(s, b, &o, NULL), WL_ERROR_CANCELLED);
     CHECK(!file_exists(b) && file_exists(part));
 
+    if (S == 0) { /* the tolerance is part of the job: its journal is not another's */
+        wl_precompute_options o3 = opts(WL_TRANSPORT_IMAGE, 8, S, NULL);
+        o3.chunk_rows = 32;
+        o3.resume = 1;
+        o3.aa_tolerance = 0.5;
+        CHECK_ERR(ctx, wl_precompute(s, b, &o3, NULL), WL_ERROR_BAD_DATA);
+        CHECK(strstr(wl_last_error_message(ctx), "another job") != NULL);
+    }
     capture c;
     wl_precompute_options o2 = opts(WL_TRANSPORT_IMAGE, 8, S, &c);
     o2.chunk_rows = 32;
@@ -515,6 +531,45 @@ static void test_resume(unsigned S)
     free(fb);
     CHECK(!file_exists(part));
     capture_free(&c);
+    wl_scene_release(s);
+}
+
+/* The adaptive pattern under a floating square's shadow: a pixel refines only where its two
+ * probe rows differ by more than the tolerance, so the count falls as the tolerance grows, from
+ * every probe pixel whose rows differ at all (tolerance 0) to none (a tolerance above 1, since
+ * sum |a - b| <= sum (a + b)); the rows of every pattern keep the image's integral (a pixel of
+ * the plane far from the square sees the whole sky: albedo x 1, checked through the reference). */
+static void test_adaptive(void)
+{
+    wl_scene s = load("aa_shadow.xml", NULL, 0);
+    const double tol[4] = {0.0, 0.05, 0.3, 1.0};
+    uint64_t refined[4], probe = 0;
+    for (int k = 0; k < 4; k++) {
+        wl_precompute_options o = opts(WL_TRANSPORT_IMAGE, 8, 0, NULL);
+        o.aa_tolerance = tol[k];
+        wl_precompute_stats st = {sizeof st, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+        CHECK_OK(ctx, wl_precompute(s, NULL, &o, &st));
+        refined[k] = st.refined_pixels;
+        if (k == 0) probe = st.probe_pixels;
+        CHECK(st.probe_pixels == probe && st.edge_pixels > 0); /* the square's outline */
+        /* a probe pixel has one row, an edge pixel one or two (plane and square) */
+        CHECK(st.rows >= st.probe_pixels + st.edge_pixels &&
+              st.rows <= st.probe_pixels + 2 * st.edge_pixels);
+    }
+    printf("adaptive: %llu probe pixels; refined at tolerance 0, 0.05, 0.3, 1: %llu %llu %llu %llu\n",
+           (unsigned long long)probe, (unsigned long long)refined[0], (unsigned long long)refined[1],
+           (unsigned long long)refined[2], (unsigned long long)refined[3]);
+    CHECK(refined[0] > refined[1] && refined[1] > refined[2] && refined[2] >= refined[3]);
+    CHECK(refined[1] > 0 && refined[1] < probe && refined[3] == 0);
+    /* The reference follows the same pixels: a corner pixel of the plane sees nearly all of the
+     * sky, a pixel of the square's top the whole upper hemisphere: albedo x (1 - occlusion). */
+    wl_reference_options ro = WL_REFERENCE_OPTIONS_DEFAULT;
+    ro.cube = 8;
+    float img[16 * 16 * 3];
+    CHECK_OK(ctx, wl_reference_render(s, &ro, img));
+    /* measured 0.5026 and 0.8041: the cosine's midpoint rule over cube 8's texel centres */
+    CHECK(fabs(img[(8 * 16 + 8) * 3] - 0.5) < 5e-3);          /* the square's top, unoccluded */
+    CHECK(img[0] > 0.75 && img[0] < 0.81);                    /* a corner of the plane */
     wl_scene_release(s);
 }
 
@@ -630,10 +685,24 @@ static void test_errors(void)
     CHECK_ERR(ctx, wl_precompute(s, NULL, &o, NULL), WL_ERROR_INVALID_ARGUMENT);
     o = opts(7, 4, 1, NULL);
     CHECK_ERR(ctx, wl_precompute(s, NULL, &o, NULL), WL_ERROR_INVALID_ARGUMENT);
+    o = opts(WL_TRANSPORT_IMAGE, 4, 0, NULL);
+    o.aa_max = 1;
+    CHECK_ERR(ctx, wl_precompute(s, NULL, &o, NULL), WL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(wl_last_error_message(ctx), "aa_max 1") != NULL);
+    o.aa_max = WL_MAX_SAMPLES + 1;
+    CHECK_ERR(ctx, wl_precompute(s, NULL, &o, NULL), WL_ERROR_INVALID_ARGUMENT);
+    o.aa_max = 0;
+    o.aa_tolerance = INFINITY;
+    CHECK_ERR(ctx, wl_precompute(s, NULL, &o, NULL), WL_ERROR_INVALID_ARGUMENT);
     wl_reference_options ro = WL_REFERENCE_OPTIONS_DEFAULT;
     ro.cube = 6;
     float img[64 * 3];
     CHECK_ERR(ctx, wl_reference_render(s, &ro, img), WL_ERROR_INVALID_ARGUMENT);
+    ro.cube = 4;
+    ro.aa_max = WL_MAX_SAMPLES + 1;
+    CHECK_ERR(ctx, wl_reference_render(s, &ro, img), WL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(wl_last_error_message(ctx), "aa_max") != NULL);
+    ro.aa_max = 0;
     wl_environment env = NULL;
     CHECK_OK(ctx, wl_environment_from_scene(s, NULL, &env));
     CHECK_ERR(ctx, wl_background_from_misses(env, p, 8, 8, img), WL_ERROR_BAD_DATA); /* an XML file */
@@ -653,6 +722,8 @@ int main(void)
     test_vertex_mode();
     test_resume(1);
     test_resume(2);
+    test_resume(0);
+    test_adaptive();
     test_rotated_environment();
     test_errors();
     test_memory_bound();

@@ -572,7 +572,6 @@ static wl_result job_init(job *jb, const struct wl_scene_t *s, const wl_precompu
     jb->n = o->cube;
     if (wl_aa_init(&jb->aa, o->samples, o->aa_max, o->aa_tolerance))
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "precompute: bad pixel pattern options");
-    if (jb->mode == WL_TRANSPORT_VERTEX) jb->aa.adaptive = 0;
     jb->S = jb->aa.S;
     jb->D = wl_aa_subcells(&jb->aa);
     jb->L = jb->S * jb->S;

@@ -600,8 +600,10 @@ typedef struct wl_environment_t *wl_environment;
  * thread's slot, as for wl_context_create). */
 typedef struct wl_miss_info {
     size_t size; /* sizeof(wl_miss_info), set by the caller */
-    unsigned width, height, samples;
+    unsigned width, height, samples; /* samples: S, or the adaptive pattern's grid M */
     uint64_t job_hash;
+    int adaptive;                    /* 1: the adaptive pixel pattern; 0: fixed S x S */
+    double aa_tolerance;             /* the adaptive pattern's tolerance (0 when fixed) */
 } wl_miss_info;
 WL_API wl_result wl_miss_info_read(wl_context ctx, const char *path, wl_miss_info *out);
 

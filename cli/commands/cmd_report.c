@@ -550,6 +550,8 @@ int cmd_report(int argc, char **argv)
     float *ref = NULL, *img = NULL;
     FILE *csv = NULL;
     unsigned S = 0;
+    int adaptive = 0;
+    double aa_tolerance = -1.0;
     if (!have_script) {
         fprintf(stderr, "relight report: cannot find report.py (looked beside the binary in ../share/wavelight and "
                         "at \"%s\")\n", WL_REPORT_SCRIPT_SOURCE);
@@ -585,6 +587,8 @@ int cmd_report(int argc, char **argv)
             goto done;
         }
         S = mi.samples;
+        adaptive = mi.adaptive;
+        aa_tolerance = mi.aa_tolerance;
         if (mi.job_hash != info->job_hash) {
             fprintf(stderr, "relight report: %s belongs to another precompute than %s\n", miss_path, a.wlt);
             goto done;
@@ -616,7 +620,9 @@ int cmd_report(int argc, char **argv)
         if (scene) {
             wl_reference_options ro = WL_REFERENCE_OPTIONS_DEFAULT;
             ro.cube = info->n;
-            ro.samples = S;
+            ro.samples = adaptive ? 0 : S; /* the precompute's pattern, as its .miss records it */
+            ro.aa_max = adaptive ? S : 0;
+            ro.aa_tolerance = adaptive ? aa_tolerance : -1.0;
             ro.env = fi.env;
             ro.lighting = fi.cube; /* the very cubemap the relighting uses */
             if (a.sa.threads) ro.threads = a.sa.threads;
@@ -626,8 +632,12 @@ int cmd_report(int argc, char **argv)
                 cli_fail(ctx, r, "the reference");
                 goto done;
             }
-            printf("reference: %ux%u, cube %u, %u samples/pixel, %.1f s\n", info->width, info->height, info->n,
-                   S * S, cli_now() - t0);
+            if (adaptive)
+                printf("reference: %ux%u, cube %u, adaptive samples (%ux%u grid, tolerance %g), %.1f s\n",
+                       info->width, info->height, info->n, S, S, aa_tolerance, cli_now() - t0);
+            else
+                printf("reference: %ux%u, cube %u, %u samples/pixel, %.1f s\n", info->width, info->height,
+                       info->n, S * S, cli_now() - t0);
         } else {
             memcpy(ref, sw.all, pixels * 3 * sizeof *ref);
         }

@@ -14,10 +14,12 @@ static const wl_container_spec SPEC = {
     .magic = WL_MISS_MAGIC, .version = WL_MISS_VERSION, .align = ALIGN,
     .what = "a wavelight .miss file", .old_magic = NULL, .hint = "precompute the scene again", .sections = S_COUNT};
 
-/* META: u32 width, height, S, zero; u64 job hash; f64 camera to_world[16], fov_x, near, far,
- * principal offset x, y; zeros to 256 bytes. */
+/* META: u32 width, height, S, pattern (0 fixed, 1 adaptive: files before the adaptive pattern
+ * had a zero there); u64 job hash; f64 camera to_world[16], fov_x, near, far, principal offset
+ * x, y; f64 the adaptive tolerance (0 when fixed); zeros to 256 bytes. */
 #define M_CAMERA 24u
-#define M_USED (M_CAMERA + 8u * 21u)
+#define M_TOLERANCE (M_CAMERA + 8u * 21u)
+#define M_USED (M_TOLERANCE + 8u)
 
 wl_result wl_miss_parse(const uint8_t *d, size_t size, wl_miss_view *v, wl_io_error *err)
 {
@@ -37,7 +39,16 @@ wl_result wl_miss_parse(const uint8_t *d, size_t size, wl_miss_view *v, wl_io_er
     if (v->S < 1 || v->S > WL_MAX_SAMPLES)
         return wl_io_fail(err, WL_ERROR_BAD_DATA, "%u samples per pixel edge is not in [1, %d]", v->S,
                           WL_MAX_SAMPLES);
-    if (wl_get32(m, 12)) return wl_io_fail(err, WL_ERROR_BAD_DATA, "META: reserved field is not zero");
+    v->adaptive = wl_get32(m, 12);
+    v->tolerance = wl_getd(m, M_TOLERANCE);
+    if (v->adaptive > 1)
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "META: pixel pattern %u is neither 0 (fixed) nor 1 "
+                          "(adaptive)", v->adaptive);
+    if (!(v->tolerance >= 0 && v->tolerance < 1e30) || (!v->adaptive && v->tolerance != 0))
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "META: adaptive tolerance %g is not valid for "
+                          "pattern %u", v->tolerance, v->adaptive);
+    if (v->adaptive && v->S < 2)
+        return wl_io_fail(err, WL_ERROR_BAD_DATA, "META: an adaptive pattern needs S >= 2, not %u", v->S);
     wl_camera *c = &v->camera;
     for (int k = 0; k < 16; k++) c->to_world[k] = wl_getd(m, M_CAMERA + 8 * (size_t)k);
     c->fov_x = wl_getd(m, M_CAMERA + 128);
@@ -72,7 +83,9 @@ wl_result wl_miss_write(const char *path, const wl_miss_view *v, wl_io_error *er
     wl_put32(m, 0, v->width);
     wl_put32(m, 4, v->height);
     wl_put32(m, 8, v->S);
+    wl_put32(m, 12, v->adaptive);
     wl_put64(m, 16, v->job_hash);
+    wl_putd(m, M_TOLERANCE, v->tolerance);
     const wl_camera *c = &v->camera;
     for (int k = 0; k < 16; k++) wl_putd(m, M_CAMERA + 8 * (size_t)k, c->to_world[k]);
     wl_putd(m, M_CAMERA + 128, c->fov_x);

@@ -17,7 +17,9 @@
 
 /* A .miss file: what the writer is given, and what the parser finds (pointers into its bytes). */
 typedef struct wl_miss_view {
-    unsigned width, height, S; /* pixels, samples per pixel edge */
+    unsigned width, height, S; /* pixels, samples per pixel edge (the adaptive pattern's grid M) */
+    unsigned adaptive;         /* 1: the adaptive pixel pattern (docs/PRECOMPUTE.md); 0: fixed */
+    double tolerance;          /* the adaptive pattern's aa_tolerance; 0 when fixed */
     uint64_t job_hash;
     wl_camera camera;          /* the precompute's, checked by wl_camera_problem */
     const uint8_t *masks;      /* width * height u64: bit j set = sample j missed */

@@ -1,6 +1,7 @@
 /* Reading a ".miss" file through its parser (lib/formats/miss.c) with the context's errors:
  * wl_miss_map (for wl_background_from_misses) and wl_miss_info_read, its public view
  * (include/wavelight.h). In the library target, since it reports through the context. */
+#include <stddef.h>
 #include <string.h>
 
 #include "core/wl_internal.h"
@@ -22,12 +23,13 @@ wl_result wl_miss_info_read(wl_context ctx, const char *path, wl_miss_info *out)
     static const char fn[] = "wl_miss_info_read";
     if (!path) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: path is NULL", fn);
     WL_CHECK(wl_options_check(ctx, "wl_miss_info_read: info", "wl_miss_info", out, sizeof *out,
-                              sizeof *out));
+                              offsetof(wl_miss_info, adaptive)));
     const uint8_t *d;
     size_t size;
     wl_miss_view v;
     WL_CHECK(wl_miss_map(ctx, path, &v, &d, &size));
-    wl_miss_info full = {sizeof full, v.width, v.height, v.S, v.job_hash};
+    wl_miss_info full = {sizeof full, v.width, v.height, v.S, v.job_hash, (int)v.adaptive,
+                         v.tolerance};
     wl_options_store(out, &full);
     wl_file_unmap(d, size);
     return WL_OK;

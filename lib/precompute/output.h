@@ -20,6 +20,8 @@ typedef struct wl_output_job {
     const char *path;      /* the .wlt's; side files are path + their suffix */
     int32_t mode;          /* WL_TRANSPORT_IMAGE or WL_TRANSPORT_VERTEX */
     unsigned n, width, height, S, chunk_rows, sh_terms;
+    int adaptive;          /* image mode: the adaptive pixel pattern (S its grid) */
+    double aa_tolerance;   /* its tolerance; 0 when fixed */
     uint64_t rows, hash;   /* rows of the whole job; its checksum (wl_wlt_meta.job_hash) */
     int resume;
     const wl_wlt_meta *meta;   /* the .wlt's META */

@@ -134,7 +134,8 @@ static wl_result miss_finish(wl_output *o, const wl_output_job *job)
     (void)o;
     char *side = wl_path_join(job->path, ".miss");
     if (!side) return wl_fail(job->ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
-    wl_miss_view v = {job->width, job->height, job->S, job->hash, job->scene->camera,
+    wl_miss_view v = {job->width, job->height, job->S, (unsigned)job->adaptive,
+                      job->adaptive ? job->aa_tolerance : 0.0, job->hash, job->scene->camera,
                       (const uint8_t *)job->miss};
     wl_io_error e;
     wl_result r = wl_miss_write(side, &v, &e);

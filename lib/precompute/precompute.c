@@ -749,8 +749,8 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
     wl_wlt_meta meta;
     fill_meta(&jb, &o, hash, &meta);
     const wl_output_job oj = {ctx, s, out_path, jb.mode, jb.n, jb.width, jb.height, jb.S,
-                              o.chunk_rows, o.sh_terms, jb.total_rows, hash, o.resume, &meta,
-                              jb.miss};
+                              o.chunk_rows, o.sh_terms, jb.aa.adaptive, jb.aa.tolerance,
+                              jb.total_rows, hash, o.resume, &meta, jb.miss};
     wl_output *outs = calloc(wl_transport_output_count, sizeof *outs);
     unsigned nout = 0;
     if (r == WL_OK && !outs) r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");

@@ -250,9 +250,16 @@ static void test_struct_sizes(void)
     CHECK(refused(ctx, wl_miss_info_read(ctx, miss, &mi.s), "wl_miss_info", "newer"));
     mi.s.size = sizeof(size_t);
     CHECK(refused(ctx, wl_miss_info_read(ctx, miss, &mi.s), "wl_miss_info", "first"));
+    /* The first version ended at job_hash: the pattern fields past it are not written. */
+    mi.s.size = offsetof(wl_miss_info, adaptive);
+    mi.s.adaptive = -7;
+    CHECK_OK(ctx, wl_miss_info_read(ctx, miss, &mi.s));
+    CHECK(mi.s.samples == 4 && mi.s.adaptive == -7);
     mi.s.size = sizeof mi.s;
     CHECK_OK(ctx, wl_miss_info_read(ctx, miss, &mi.s));
-    CHECK(mi.s.samples == 1 && mi.s.width * mi.s.height > 0);
+    /* the default precompute: the adaptive pattern on its 4 x 4 grid, tolerance 0.05 */
+    CHECK(mi.s.samples == 4 && mi.s.adaptive == 1 && mi.s.aa_tolerance == 0.05 &&
+          mi.s.width * mi.s.height > 0);
 
     /* wl_transport_get_info: the first version ended at job_hash. */
     wl_transport t = NULL;

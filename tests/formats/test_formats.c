@@ -238,6 +238,8 @@ static void test_miss(void)
     v.width = 3;
     v.height = 2;
     v.S = 2;
+    v.adaptive = 1; /* the adaptive pattern on a 2 x 2 grid */
+    v.tolerance = 0.05;
     v.job_hash = 0x1234;
     double to_world[16] = {-1, 0, 0, 0, 0, 1, 0, 0, 0, 0, -1, 4, 0, 0, 0, 1};
     memcpy(v.camera.to_world, to_world, sizeof to_world);
@@ -251,6 +253,7 @@ static void test_miss(void)
     uint8_t *good = read_all(path, &size);
     wl_miss_view back;
     CHECK(good && wl_miss_parse(good, size, &back, &e) == WL_OK && back.S == 2 &&
+          back.adaptive == 1 && back.tolerance == 0.05 &&
           !memcmp(back.masks, masks, sizeof masks) && back.camera.fov_x == 0.7);
     if (good) corrupt_every_byte(".miss", good, size, parse_miss);
     free(good);

@@ -15,7 +15,7 @@ include(${CMAKE_CURRENT_LIST_DIR}/e2e_common.cmake)
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
 set(scene ${SRC}/tests/e2e/sphere_cube.xml -D envfile=${DATA}/sun.exr -D res=16)
-e2e_relight(precompute ${scene} --cube 8 --sh 25 -o T.wlt)
+e2e_relight(precompute ${scene} --cube 8 --samples 1 --sh 25 -o T.wlt) # the fixed pattern: fast
 
 # report_csv_rows(<var> file): the CSV's lines after the header; fails unless the header is the
 # sweep's.
@@ -170,7 +170,7 @@ elseif(CASE STREQUAL "bench_linear")
   endif()
   # --reference: the error against the brute-force image; all terms are within the threshold and
   # half precision of it (e2e_reference measures 8.8e-5 at S = 1), fewer terms are not.
-  e2e_relight(reference ${scene} --cube 8 -o ref.exr)
+  e2e_relight(reference ${scene} --cube 8 --samples 1 -o ref.exr)
   e2e_relight(bench T.wlt --env ${DATA}/sun.exr --select magnitude --terms 6,all --reps 1
     --reference ref.exr --csv r.csv)
   report_csv_rows(rows ${WORK}/r.csv)

@@ -35,5 +35,13 @@ wl_add_cli_test(cli_precompute_rgb_fresnel LABELS precompute e2e
   EXPECT_ERR "material \"gold\".*does not factor")
 wl_add_cli_test(cli_precompute_bad_cube LABELS precompute e2e
   COMMAND precompute ${_e2e}/plane.xml -o x.wlt --cube 3 EXPECT_RC 2 EXPECT_ERR "--cube wants")
+wl_add_cli_test(cli_precompute_adaptive LABELS precompute e2e
+  COMMAND precompute ${_e2e}/aa_shadow.xml -o a.wlt --cube 4 --aa-tolerance 0.05 -D res=8
+  EXPECT_OUT "adaptive samples -> .*adaptive \\(tolerance 0.05\\): [0-9]+ pixels from 2 of 4x4 samples, [0-9]+ refined to all 16; [1-9][0-9]* edge pixels")
+wl_add_cli_test(cli_precompute_samples_and_aa LABELS precompute e2e
+  COMMAND precompute ${_e2e}/plane.xml -o x.wlt --samples 2 --aa-max 3 EXPECT_RC 2
+  EXPECT_ERR "give one or the other")
+wl_add_cli_test(cli_reference_bad_aa LABELS precompute e2e
+  COMMAND reference ${_e2e}/plane.xml -o x.exr --cube 4 --aa-max 1 EXPECT_RC 2 EXPECT_ERR "--aa-max wants 2 to 8")
 wl_add_cli_test(cli_reference_bad_cube LABELS precompute e2e
   COMMAND reference ${_e2e}/plane.xml -o x.exr --cube 0 EXPECT_RC 2 EXPECT_ERR "--cube wants")

@@ -90,6 +90,11 @@ int cmd_precompute(int argc, char **argv)
         rc = cli_usage("precompute", USAGE, "-o T.wlt is required");
         goto done;
     }
+    if (sa.samples && (sa.aa_max || sa.aa_tolerance_set)) {
+        rc = cli_usage("precompute", USAGE, "--samples S is the fixed pattern; --aa-max and "
+                       "--aa-tolerance set the adaptive one (the default): give one or the other");
+        goto done;
+    }
 
     if (sa.cube) po.cube = sa.cube;
     if (sa.samples) po.samples = sa.samples;

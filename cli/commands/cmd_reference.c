@@ -50,6 +50,11 @@ int cmd_reference(int argc, char **argv)
         rc = cli_usage("reference", USAGE, "-o REF.exr is required");
         goto done;
     }
+    if (sa.samples && (sa.aa_max || sa.aa_tolerance_set)) {
+        rc = cli_usage("reference", USAGE, "--samples S is the fixed pattern; --aa-max and "
+                       "--aa-tolerance set the adaptive one (the default): give one or the other");
+        goto done;
+    }
 
     ro.cube = sa.cube;
     if (sa.samples) ro.samples = sa.samples;

@@ -52,3 +52,12 @@ if(_wl_mitsuba)
       DEFS -DCASE=${c} -DPYTHON=${WL_PYTHON})
   endforeach()
 endif()
+
+# relight info names the pixel pattern from the .miss beside the .wlt (the e2e_data files).
+wl_add_cli_test(cli_info_pattern_adaptive LABELS precompute e2e
+  COMMAND info ${_e2e_data}/TA.wlt
+  EXPECT_OUT "pixel samples: adaptive, 2 or all of a 4 x 4 grid \\(tolerance 0.05\\)")
+wl_add_cli_test(cli_info_pattern_fixed LABELS precompute e2e
+  COMMAND info ${_e2e_data}/T2.wlt EXPECT_OUT "pixel samples: 2 x 2 \\(fixed\\)")
+set_tests_properties(cli_info_pattern_adaptive cli_info_pattern_fixed PROPERTIES
+  FIXTURES_REQUIRED e2e_data)

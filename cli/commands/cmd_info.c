@@ -51,6 +51,18 @@ int cmd_info(int argc, char **argv)
     printf("nnz: %llu, %.1f per row, %.3f%% of the dense matrix\n", (unsigned long long)in.nnz,
            in.rows ? (double)in.nnz / (double)in.rows : 0.0, dense > 0 ? 100.0 * (double)in.nnz / dense : 0.0);
     printf("camera: fov_x %g degrees, near %g, far %g\n", in.fov_x_degrees, in.near_clip, in.far_clip);
+    if (in.mode == WL_TRANSPORT_IMAGE) { /* the pixel pattern, from the .miss beside it */
+        char miss[4096];
+        wl_miss_info mi = {.size = sizeof mi};
+        snprintf(miss, sizeof miss, "%s.miss", path);
+        if (wl_miss_info_read(ctx, miss, &mi) != WL_OK || mi.job_hash != in.job_hash)
+            printf("pixel samples: unknown (no %s of this precompute)\n", miss);
+        else if (mi.adaptive)
+            printf("pixel samples: adaptive, 2 or all of a %u x %u grid (tolerance %g)\n", mi.samples,
+                   mi.samples, mi.aa_tolerance);
+        else
+            printf("pixel samples: %u x %u (fixed)\n", mi.samples, mi.samples);
+    }
     if (in.has_constant)
         printf("environment: constant radiance %g, %g, %g\n", in.constant_radiance[0],
                in.constant_radiance[1], in.constant_radiance[2]);

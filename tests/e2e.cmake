@@ -52,6 +52,11 @@ if(_wl_mitsuba)
       DEFS -DCASE=${c} -DPYTHON=${WL_PYTHON})
   endforeach()
 endif()
+# The report's headline scene against Mitsuba (its mesh made by data/make_plant.py).
+if(_wl_mitsuba)
+  wl_add_e2e_test(e2e_mitsuba_plant SCRIPT e2e_plant.cmake LABELS "mitsuba;real" NODATA
+    DEFS -DPYTHON=${WL_PYTHON})
+endif()
 
 # relight info names the pixel pattern from the .miss beside the .wlt (the e2e_data files).
 wl_add_cli_test(cli_info_pattern_adaptive LABELS precompute e2e

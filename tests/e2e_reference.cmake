@@ -22,11 +22,13 @@ if(S STREQUAL "A")
 endif()
 e2e_relight(reference ${scene} ${envarg} --cube 16 ${samplearg} -o ref.exr)
 if(S STREQUAL "A")
-  # measured 9.0e-5 (1.0e-5 for the means): the S = 1 bound; refined pixels, edges included,
-  # use one sub-cell (the texel centre) per sample as the reference does
+  # measured 3.8e-4 with the default 8-bit slabs (9.0e-5 at --bits 16): the S = 1 bound;
+  # refined pixels, edges included, use one sub-cell (the texel centre) per sample as the
+  # reference does
   e2e_diff(d all.exr ref.exr --max-rel-l2 1e-3 --max-mean-rel 2e-4)
 elseif(S EQUAL 1)
-  # measured 8.8e-5 (1.3e-5 for the means); 7.0e-5 of it is the half quantization (threshold 0)
+  # measured 3.4e-4 with the default 8-bit slabs (1.4e-5 for the means); at --bits 16 8.8e-5
+  # (1.3e-5), 7.0e-5 of it the half quantization (threshold 0)
   e2e_diff(d all.exr ref.exr --max-rel-l2 1e-3 --max-mean-rel 2e-4)
 else()
   # measured 2.3e-3 (1.8e-4 for the means), the same with threshold 0: all of it is the

@@ -35,6 +35,8 @@ wl_add_cli_test(cli_precompute_rgb_fresnel LABELS precompute e2e
   EXPECT_ERR "material \"gold\".*does not factor")
 wl_add_cli_test(cli_precompute_bad_cube LABELS precompute e2e
   COMMAND precompute ${_e2e}/plane.xml -o x.wlt --cube 3 EXPECT_RC 2 EXPECT_ERR "--cube wants")
+wl_add_cli_test(cli_precompute_bad_bits LABELS precompute e2e
+  COMMAND precompute ${_e2e}/plane.xml -o x.wlt --bits 4 EXPECT_RC 2 EXPECT_ERR "--bits wants 8 or 16")
 wl_add_cli_test(cli_precompute_adaptive LABELS precompute e2e
   COMMAND precompute ${_e2e}/aa_shadow.xml -o a.wlt --cube 4 --aa-tolerance 0.05 -D res=8
   EXPECT_OUT "adaptive samples -> .*adaptive \\(tolerance 0.05\\): [0-9]+ pixels from 2 of 4x4 samples, [0-9]+ refined to all 16; [1-9][0-9]* edge pixels")

@@ -553,7 +553,7 @@ typedef struct wl_precompute_options {
     size_t size;            /* sizeof(wl_precompute_options) */
     int32_t mode;           /* WL_TRANSPORT_IMAGE or WL_TRANSPORT_VERTEX */
     unsigned cube;          /* n: a power of two; 0 means 32 */
-    unsigned samples;       /* S in [1, WL_MAX_SAMPLES]; 0 means 1 */
+    unsigned samples;       /* S in [1, WL_MAX_SAMPLES]: the fixed S x S pattern; 0: adaptive */
     double threshold;       /* relative L2 budget per row; < 0 means the file default */
     int resume;             /* keep the rows of an interrupted run of the same job */
     unsigned threads;       /* 0: one per core */
@@ -566,10 +566,15 @@ typedef struct wl_precompute_options {
                                out_path + ".sh" (wl_sh_transport_load); 0: no ".sh" */
     unsigned bits;          /* (later) 16: half values; 8: dense slabs in bytes but each face's
                                coarsest 4 x 4 (WL_QUANT_BYTE, docs/TRANSPORT.md); 0: 8 */
+    /* The adaptive pattern (samples 0, image mode; docs/PRECOMPUTE.md): 2 samples of the
+     * aa_max x aa_max grid per pixel, all of them at silhouettes and material edges and where
+     * the two samples' rows differ by more than aa_tolerance (relative L1). */
+    unsigned aa_max;        /* M in [2, WL_MAX_SAMPLES]; 0 means 4 */
+    double aa_tolerance;    /* < 0 means 0.05 */
 } wl_precompute_options;
 
 #define WL_PRECOMPUTE_OPTIONS_DEFAULT \
-    {sizeof(wl_precompute_options), WL_TRANSPORT_IMAGE, 0, 0, -1.0, 0, 0, 0, NULL, NULL, NULL, NULL, 0, 0}
+    {sizeof(wl_precompute_options), WL_TRANSPORT_IMAGE, 0, 0, -1.0, 0, 0, 0, NULL, NULL, NULL, NULL, 0, 0, 0, -1.0}
 
 typedef struct wl_precompute_stats {
     size_t size;               /* sizeof(wl_precompute_stats), set by the caller */
@@ -580,6 +585,10 @@ typedef struct wl_precompute_stats {
     double trace_s;            /* wall time of the row phase: tracing, overlapped with encoding */
     double encode_s;           /* time in the encoder and the journal (overlaps trace_s) */
     double total_s;
+    /* The adaptive pattern, over the pixels this run traced (docs/PRECOMPUTE.md): */
+    uint64_t probe_pixels;     /* covered by one albedo: started from the two probe samples */
+    uint64_t refined_pixels;   /* of those, the ones whose probes disagreed: all M x M samples */
+    uint64_t edge_pixels;      /* with rows but not one albedo throughout: all M x M samples */
 } wl_precompute_stats;
 
 /* Precomputes the transport of scene into out_path (a .wlt, written atomically by the file
@@ -616,8 +625,10 @@ typedef struct wl_environment_t *wl_environment;
  * thread's slot, as for wl_context_create). */
 typedef struct wl_miss_info {
     size_t size; /* sizeof(wl_miss_info), set by the caller */
-    unsigned width, height, samples;
+    unsigned width, height, samples; /* samples: S, or the adaptive pattern's grid M */
     uint64_t job_hash;
+    int adaptive;                    /* 1: the adaptive pixel pattern; 0: fixed S x S */
+    double aa_tolerance;             /* the adaptive pattern's tolerance (0 when fixed) */
 } wl_miss_info;
 WL_API wl_result wl_miss_info_read(wl_context ctx, const char *path, wl_miss_info *out);
 
@@ -645,15 +656,18 @@ WL_API wl_result wl_background_from_misses(wl_environment env, const char *miss_
 typedef struct wl_reference_options {
     size_t size;            /* sizeof(wl_reference_options) */
     unsigned cube;          /* n: power of two */
-    unsigned samples;       /* S in [1, WL_MAX_SAMPLES] */
+    unsigned samples;       /* S in [1, WL_MAX_SAMPLES], or 0: the adaptive pattern */
     wl_environment env;     /* NULL: the scene's emitter */
     wl_cubemap lighting;    /* NULL: env filtered by wl_environment_cubemap; else used as is */
     unsigned threads;       /* 0: one per core */
+    unsigned aa_max;        /* the adaptive pattern's, as in wl_precompute_options */
+    double aa_tolerance;
 } wl_reference_options;
 
-#define WL_REFERENCE_OPTIONS_DEFAULT {sizeof(wl_reference_options), 32, 1, NULL, NULL, 0}
+#define WL_REFERENCE_OPTIONS_DEFAULT {sizeof(wl_reference_options), 32, 0, NULL, NULL, 0, 0, -1.0}
 
-/* The image the precompute discretizes, by brute force in double precision: per pixel sample,
+/* The image the precompute discretizes, by brute force in double precision, with the
+ * precompute's per-pixel pattern (fixed or adaptive, the same rule): per pixel sample,
  * hit: sum over texels and their S^2 sub-cells of V f(wi, w) Omega_sub L_cube(texel) (the full
  * RGB BSDF); miss: env along the camera ray; averaged over the S^2 samples. No wavelets, no
  * thresholds, no OpenCL. rgb_out: width x height x 3 floats, rows top to bottom. */

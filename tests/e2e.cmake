@@ -29,6 +29,7 @@ endfunction()
 wl_add_e2e_test(e2e_data SETUP SCRIPT e2e_data.cmake)
 wl_add_e2e_test(e2e_render_vs_reference_s1 SCRIPT e2e_reference.cmake DEFS -DS=1)
 wl_add_e2e_test(e2e_render_vs_reference_s2 SCRIPT e2e_reference.cmake DEFS -DS=2)
+wl_add_e2e_test(e2e_render_vs_reference_adaptive SCRIPT e2e_reference.cmake DEFS -DS=A)
 wl_add_e2e_test(e2e_render_env_keeps_transform SCRIPT e2e_reference.cmake
   DEFS -DS=1 -DENV=forest.exr)
 wl_add_e2e_test(e2e_terms_ladder SCRIPT e2e_ladder.cmake DEFS -DLAST_MAX=5e-4)
@@ -46,7 +47,7 @@ if(WL_PYTHON)
   endif()
 endif()
 if(_wl_mitsuba)
-  foreach(c const hdri)
+  foreach(c const hdri adaptive)
     wl_add_e2e_test(e2e_mitsuba_${c} SCRIPT e2e_mitsuba.cmake LABELS mitsuba NODATA
       DEFS -DCASE=${c} -DPYTHON=${WL_PYTHON})
   endforeach()
@@ -56,3 +57,12 @@ if(_wl_mitsuba)
   wl_add_e2e_test(e2e_mitsuba_plant SCRIPT e2e_plant.cmake LABELS "mitsuba;real" NODATA
     DEFS -DPYTHON=${WL_PYTHON})
 endif()
+
+# relight info names the pixel pattern from the .miss beside the .wlt (the e2e_data files).
+wl_add_cli_test(cli_info_pattern_adaptive LABELS precompute e2e
+  COMMAND info ${_e2e_data}/TA.wlt
+  EXPECT_OUT "pixel samples: adaptive, 2 or all of a 4 x 4 grid \\(tolerance 0.05\\)")
+wl_add_cli_test(cli_info_pattern_fixed LABELS precompute e2e
+  COMMAND info ${_e2e_data}/T2.wlt EXPECT_OUT "pixel samples: 2 x 2 \\(fixed\\)")
+set_tests_properties(cli_info_pattern_adaptive cli_info_pattern_fixed PROPERTIES
+  FIXTURES_REQUIRED e2e_data)

@@ -13,9 +13,9 @@
 #include "cli.h"
 
 static const char *USAGE =
-    "relight precompute SCENE.xml -o T.wlt [--cube N] [--samples S] [--threshold E]\n"
-    "       [--mode image|vertex] [--resume] [-D name=value ...] [--threads T] [--bench-rays]\n"
-    "       [--sh K] [--bits 8|16] [--device SEL]";
+    "relight precompute SCENE.xml -o T.wlt [--cube N] [--samples S | --aa-max S --aa-tolerance T]\n"
+    "       [--threshold E] [--mode image|vertex] [--resume] [-D name=value ...] [--threads T]\n"
+    "       [--bench-rays] [--sh K] [--bits 8|16] [--device SEL]";
 
 int cmd_precompute(int argc, char **argv)
 {
@@ -36,8 +36,12 @@ int cmd_precompute(int argc, char **argv)
                    "Traces the transport of SCENE (Mitsuba 3 XML) with Embree: image mode (the\n"
                    "scene's camera, S x S samples per pixel, diffuse and roughconductor) or vertex\n"
                    "mode (one row per mesh vertex, diffuse). Writes T.wlt and T.wlt.miss (image)\n"
-                   "or T.wlt.ply (vertex). Defaults: --cube 32 --samples 1 --threshold 0.0015 --bits 8\n"
-                   "(docs/TRANSPORT.md).\n"
+                   "or T.wlt.ply (vertex). Defaults: --cube 32 --threshold 0.0015 --bits 8\n"
+                   "(docs/TRANSPORT.md), and adaptive pixel samples: 2 of an --aa-max x --aa-max (4)\n"
+                   "grid per pixel, all of them at silhouettes and material edges and where the 2\n"
+                   "rows differ by more than --aa-tolerance (0.05, relative L1); --samples S fixes\n"
+                   "S x S per pixel (docs/PRECOMPUTE.md). Vertex mode: --samples S sub-cells per texel\n"
+                   "edge (1).\n"
                    "--sh K also projects every row onto K = L^2 spherical harmonics (K <= 1024) into\n"
                    "T.wlt.sh, the SH baseline (wl_relight_sh).\n"
                    "--bits 8 (the default) stores the dense slabs as bytes with a scale per slab\n"
@@ -97,9 +101,16 @@ int cmd_precompute(int argc, char **argv)
         rc = cli_usage("precompute", USAGE, "-o T.wlt is required");
         goto done;
     }
+    if (sa.samples && (sa.aa_max || sa.aa_tolerance_set)) {
+        rc = cli_usage("precompute", USAGE, "--samples S is the fixed pattern; --aa-max and "
+                       "--aa-tolerance set the adaptive one (the default): give one or the other");
+        goto done;
+    }
 
     if (sa.cube) po.cube = sa.cube;
     if (sa.samples) po.samples = sa.samples;
+    if (sa.aa_max) po.aa_max = sa.aa_max;
+    if (sa.aa_tolerance_set) po.aa_tolerance = sa.aa_tolerance;
     if (sa.threads) po.threads = sa.threads;
     wl_context ctx;
     if (cli_context(device, &ctx) != CLI_OK) {
@@ -128,12 +139,23 @@ int cmd_precompute(int argc, char **argv)
         rc = cli_fail(ctx, r, "precompute");
     } else {
         double rays_rate = st.trace_s > 0 ? st.occlusion_rays / st.trace_s : 0;
-        printf("%s: %llu rows (%llu resumed), cube 6x%ux%u, %u samples/pixel -> %s", scene_path,
+        printf("%s: %llu rows (%llu resumed), cube 6x%ux%u, ", scene_path,
                (unsigned long long)st.rows, (unsigned long long)st.rows_resumed,
-               po.cube ? po.cube : 32, po.cube ? po.cube : 32,
-               (po.samples ? po.samples : 1) * (po.samples ? po.samples : 1), out);
+               po.cube ? po.cube : 32, po.cube ? po.cube : 32);
+        if (po.samples || po.mode == WL_TRANSPORT_VERTEX)
+            printf("%u samples/pixel -> %s", (po.samples ? po.samples : 1) * (po.samples ? po.samples : 1), out);
+        else
+            printf("adaptive samples -> %s", out);
         if (po.sh_terms) printf(" + %s.sh (%u SH terms per row)", out, po.sh_terms);
         printf("\n");
+        if (!po.samples && po.mode == WL_TRANSPORT_IMAGE) {
+            unsigned m = po.aa_max ? po.aa_max : 4;
+            printf("adaptive (tolerance %g): %llu pixels from 2 of %ux%u samples, %llu refined to all "
+                   "%u; %llu edge pixels with all %u\n", po.aa_tolerance < 0 ? 0.05 : po.aa_tolerance,
+                   (unsigned long long)(st.probe_pixels - st.refined_pixels), m, m,
+                   (unsigned long long)st.refined_pixels, m * m, (unsigned long long)st.edge_pixels,
+                   m * m);
+        }
         printf("rays: %llu camera, %llu occlusion; %.3g occlusion rays/s over the row computation, "
                "%.3g over the whole run\n",
                (unsigned long long)st.camera_rays, (unsigned long long)st.occlusion_rays,
@@ -154,9 +176,14 @@ int cmd_precompute(int argc, char **argv)
         if (r != WL_OK) {
             rc = cli_fail(ctx, r, "bench-rays");
         } else {
-            printf("bench-rays: relight precompute %s --bench-rays (cube %u, S %u), %u threads, "
+            char pattern[32];
+            if (po.samples || po.mode == WL_TRANSPORT_VERTEX)
+                snprintf(pattern, sizeof pattern, "S %u", po.samples ? po.samples : 1);
+            else
+                snprintf(pattern, sizeof pattern, "adaptive");
+            printf("bench-rays: relight precompute %s --bench-rays (cube %u, %s), %u threads, "
                    "first %llu pixels, %llu occlusion rays\n",
-                   scene_path, po.cube ? po.cube : 32, po.samples ? po.samples : 1, b.threads,
+                   scene_path, po.cube ? po.cube : 32, pattern, b.threads,
                    (unsigned long long)b.pixels, (unsigned long long)b.rays);
             printf("bench-rays: precompute %.4g rays/s (%.3f s), raw rtcOccluded1 loop %.4g rays/s "
                    "(%.3f s): %.1f%% of raw\n",

@@ -11,6 +11,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "trace/aa.h"
 #include "trace/rays.h"
 #include "trace/sampling.h"
 #include "precompute/output.h"
@@ -38,6 +39,8 @@ typedef struct worker {
     double *acc;
     unsigned acc_groups;
     uint64_t occlusion_rays, camera_rays;
+    uint64_t probe_pixels, refined_pixels, edge_pixels; /* the adaptive pattern's */
+    double *probe_rows;         /* adaptive: WL_AA_PROBES rows of N */
     /* The benchmark's recorder: the occlusion rays as traced, in order. */
     RTCRay *rec;
     size_t rec_count, rec_cap;
@@ -50,9 +53,12 @@ struct job {
     const struct wl_scene_t *s;
     wl_rays rays;
     int32_t mode;
-    unsigned n, S, L, threads;
+    unsigned n, S, L, threads;  /* image mode: S = the pattern's grid (wl_aa) */
     size_t N;
-    wl_subcell *cells;          /* [L][N] */
+    wl_aa aa;                   /* image mode: the pixel pattern (lib/trace/aa.c) */
+    unsigned D;                 /* sub-cells per texel edge: S, or 1 (adaptive) */
+    wl_subcell *cells;          /* [D^2][N] */
+    uint8_t *probe;             /* adaptive: per pixel, 1 for a probe pixel */
     unsigned width, height;
     size_t units;               /* pixels or vertices */
     uint32_t *order;            /* image: sequence index -> pixel (block order) */
@@ -155,27 +161,32 @@ static int pixel_sample(const job *jb, uint32_t p, unsigned j, sample_hit *sh, g
 
 /* ---- Rows ----------------------------------------------------------------------------------- */
 
+/* The benchmark's recorder: the packet's rays, as traced. */
+static void record_packet(void *user, const wl_packet *pk)
+{
+    worker *w = user;
+    for (unsigned k = 0; k < pk->count; k++) {
+        if (w->rec_count == w->rec_cap) break;
+        RTCRay *r = &w->rec[w->rec_count++];
+        r->org_x = pk->ray.org_x[k];
+        r->org_y = pk->ray.org_y[k];
+        r->org_z = pk->ray.org_z[k];
+        r->dir_x = pk->ray.dir_x[k];
+        r->dir_y = pk->ray.dir_y[k];
+        r->dir_z = pk->ray.dir_z[k];
+        r->tnear = 0.0f;
+        r->tfar = INFINITY;
+        r->time = 0.0f;
+        r->mask = 0xffffffffu;
+        r->id = k;
+        r->flags = 0;
+    }
+}
+
 static void flush_packet(const job *jb, worker *w, wl_packet *pk, double *acc)
 {
     if (!pk->count) return;
-    if (w->record) {
-        for (unsigned k = 0; k < pk->count; k++) {
-            if (w->rec_count == w->rec_cap) break;
-            RTCRay *r = &w->rec[w->rec_count++];
-            r->org_x = pk->ray.org_x[k];
-            r->org_y = pk->ray.org_y[k];
-            r->org_z = pk->ray.org_z[k];
-            r->dir_x = pk->ray.dir_x[k];
-            r->dir_y = pk->ray.dir_y[k];
-            r->dir_z = pk->ray.dir_z[k];
-            r->tnear = 0.0f;
-            r->tfar = INFINITY;
-            r->time = 0.0f;
-            r->mask = 0xffffffffu;
-            r->id = k;
-            r->flags = 0;
-        }
-    }
+    if (w->record) record_packet(w, pk);
     wl_packet_trace(&jb->rays, pk);
     for (unsigned k = 0; k < pk->count; k++)
         if (pk->ray.tfar[k] >= 0.0f) acc[pk->texel[k]] += pk->weight[k];
@@ -253,6 +264,40 @@ static uint32_t vertex_material(const struct wl_scene_t *s, uint32_t v)
     return 0;
 }
 
+/* A probe pixel of the adaptive pattern (lib/trace/aa.c): the rows of its two corner samples
+ * (wl_aa_sample_row, the computation the reference's decision reads too) and, where they
+ * disagree, every other sample of the grid; each sample at weight 1 / (samples taken). */
+static int probe_rows(job *jb, worker *w, uint32_t p, groups *g, double *acc)
+{
+    const size_t N = jb->N;
+    sample_hit sh[WL_AA_PROBES];
+    for (unsigned k = 0; k < WL_AA_PROBES; k++) {
+        w->camera_rays++;
+        if (!pixel_sample(jb, p, wl_aa_probe(&jb->aa, k), &sh[k], g)) return 0;
+        wl_aa_sample_row(&jb->rays, &sh[k].h, jb->cells, N, w->probe_rows + k * N,
+                         &w->occlusion_rays, w->record ? record_packet : NULL, w);
+    }
+    if (g->count != 1) return 0; /* cannot happen: the prepass saw one albedo */
+    const double *a = w->probe_rows, *b = w->probe_rows + N;
+    w->probe_pixels++;
+    if (!wl_aa_refine(&jb->aa, a, b, N)) {
+        for (size_t t = 0; t < N; t++) acc[t] = 0.5 * (a[t] + b[t]);
+        g->members[0] = jb->L;
+        return 1;
+    }
+    w->refined_pixels++;
+    const double wgt = 1.0 / jb->L;
+    for (size_t t = 0; t < N; t++) acc[t] = wgt * (a[t] + b[t]);
+    for (unsigned j = 1; j + 1 < jb->L; j++) {
+        sample_hit s1;
+        w->camera_rays++;
+        if (!pixel_sample(jb, p, j, &s1, g) || g->count != 1) return 0;
+        accumulate_sample(jb, w, &s1, 0, 1, wgt, acc);
+    }
+    g->members[0] = jb->L;
+    return 1;
+}
+
 static int ensure_acc(const job *jb, worker *w, unsigned groups_needed)
 {
     if (groups_needed <= w->acc_groups) return 1;
@@ -287,6 +332,14 @@ static void unit_rows(job *jb, worker *w, chunk_task *ct, size_t k)
         accumulate_vertex(jb, w, unit, w->acc);
     } else {
         unit = jb->order[k];
+        if (jb->probe && jb->probe[unit]) {
+            if (!probe_rows(jb, w, unit, &g, w->acc)) {
+                w->failed = 1;
+                return;
+            }
+            goto store;
+        }
+        if (jb->aa.adaptive) w->edge_pixels++;
         /* The camera rays first: a sample's rule depends on its group's final size. */
         sample_hit sh[64];
         uint64_t hit = 0;
@@ -302,16 +355,19 @@ static void unit_rows(job *jb, worker *w, chunk_task *ct, size_t k)
         /* A group of all S^2 samples (a fully covered pixel of one material): sample j takes one
          * sub-cell per texel, the S^2 samples every sub-cell once. A smaller group (silhouettes,
          * material edges): each of its samples takes every sub-cell at weight 1 / S^2, so the row
-         * is the reference's integral over exactly those samples (docs/PRECOMPUTE.md). */
+         * is the reference's integral over exactly those samples (docs/PRECOMPUTE.md). With one
+         * sub-cell per texel (the adaptive pattern's texel centres) both rules are weight 1 / S^2. */
+        const unsigned LD = jb->D * jb->D;
         for (unsigned j = 0; j < jb->L; j++) {
             if (!(hit >> j & 1)) continue;
             double *acc = w->acc + (size_t)sh[j].group * N;
             if (g.members[sh[j].group] == jb->L)
-                accumulate_sample(jb, w, &sh[j], j, 1, 1.0, acc);
+                accumulate_sample(jb, w, &sh[j], j % LD, 1, (double)LD / jb->L, acc);
             else
-                accumulate_sample(jb, w, &sh[j], 0, jb->L, 1.0 / jb->L, acc);
+                accumulate_sample(jb, w, &sh[j], 0, LD, 1.0 / jb->L, acc);
         }
     }
+store:
     for (unsigned r = 0; r < count; r++) {
         uint64_t row = first + r;
         if (row < ct->lo || row >= ct->hi) continue;
@@ -351,6 +407,16 @@ static void prepass_worker(void *shared, unsigned k)
         size_t hi = lo + PREPASS_BATCH < jb->units ? lo + PREPASS_BATCH : jb->units;
         for (size_t u = lo; u < hi; u++) {
             uint32_t p = jb->order[u];
+            /* The adaptive pattern's probe pixels (lib/trace/aa.c): one row, no miss. */
+            if (jb->probe) {
+                jb->probe[p] = (uint8_t)wl_aa_probe_pixel(&jb->aa, &jb->rays, p % jb->width,
+                                                          p / jb->width, jb->width, &w->camera_rays);
+                if (jb->probe[p]) {
+                    jb->row_count[u] = 1;
+                    jb->miss[p] = 0;
+                    continue;
+                }
+            }
             groups g;
             g.count = 0;
             uint64_t miss = 0;
@@ -408,6 +474,10 @@ static uint64_t job_hash(const job *jb, float threshold, unsigned chunk_rows)
     h = fnv(h, "wavelight precompute 1", 22);
     uint32_t par[6] = {(uint32_t)jb->mode, jb->n, jb->S, chunk_rows, jb->width, jb->height};
     h = fnv(h, par, sizeof par);
+    if (jb->aa.adaptive) { /* its tolerance decides which pixels take every sample */
+        h = fnv(h, "adaptive", 8);
+        h = fnv_d(h, jb->aa.tolerance);
+    }
     h = fnv(h, &threshold, sizeof threshold);
     h = fnv(h, s->positions, s->vertex_count * 3 * sizeof(float));
     h = fnv(h, s->normals, s->vertex_count * 3 * sizeof(float));
@@ -434,10 +504,12 @@ static void job_free(job *jb)
     if (jb->workers)
         for (unsigned k = 0; k < jb->threads; k++) {
             free(jb->workers[k].acc);
+            free(jb->workers[k].probe_rows);
             free(jb->workers[k].rec);
         }
     free(jb->workers);
     free(jb->cells);
+    free(jb->probe);
     free(jb->order);
     free(jb->row_count);
     free(jb->row_first);
@@ -458,10 +530,17 @@ static wl_result parse_options(wl_context ctx, const wl_precompute_options *in,
     if (o->cube > WL_CUBE_MAX || (o->cube & (o->cube - 1)))
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
                        "cube size %u is not a power of two in [1, %d]", o->cube, WL_CUBE_MAX);
-    if (o->samples == 0) o->samples = 1;
+    /* Vertex mode has no pixels: its sub-cells come from a fixed S (0 means 1). */
+    if (o->mode == WL_TRANSPORT_VERTEX && o->samples == 0) o->samples = 1;
     if (o->samples > WL_MAX_SAMPLES)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "samples %u is outside [1, %d]", o->samples,
                        WL_MAX_SAMPLES);
+    if (o->samples == 0 && o->aa_max != 0 && (o->aa_max < 2 || o->aa_max > WL_MAX_SAMPLES))
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "aa_max %u is outside [2, %d]", o->aa_max,
+                       WL_MAX_SAMPLES);
+    if (o->samples == 0 && !(o->aa_tolerance < 1e30))
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "aa_tolerance %g is not a finite number",
+                       o->aa_tolerance);
     if (o->threshold < 0) o->threshold = WL_WLT_DEFAULT_THRESHOLD;
     if (!(o->threshold <= 1.0))
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "threshold %g is outside [0, 1]",
@@ -493,8 +572,11 @@ static wl_result job_init(job *jb, const struct wl_scene_t *s, const wl_precompu
     wl_context ctx = s->ctx;
     jb->mode = o->mode;
     jb->n = o->cube;
-    jb->S = o->samples;
-    jb->L = o->samples * o->samples;
+    if (wl_aa_init(&jb->aa, o->samples, o->aa_max, o->aa_tolerance))
+        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "precompute: bad pixel pattern options");
+    jb->S = jb->aa.S;
+    jb->D = wl_aa_subcells(&jb->aa);
+    jb->L = jb->S * jb->S;
     jb->N = (size_t)6 * jb->n * jb->n;
     jb->threads = o->threads;
     WL_CHECK(check_materials(s, jb->mode));
@@ -512,12 +594,20 @@ static wl_result job_init(job *jb, const struct wl_scene_t *s, const wl_precompu
     /* A fixed fraction of the scene: clears the flat triangles around a smooth vertex normal
      * well beyond float error, and stays far below any feature one would want to see. */
     jb->vertex_eps = 1e-4 * jb->rays.extent;
-    jb->cells = wl_subcells_by_sample(jb->n, jb->S);
+    jb->cells = wl_subcells_by_sample(jb->n, jb->D);
     jb->workers = calloc(jb->threads, sizeof *jb->workers);
     jb->row_count = calloc(jb->units ? jb->units : 1, 1);
     jb->row_first = calloc(jb->units + 1, sizeof *jb->row_first);
     if (!jb->cells || !jb->workers || !jb->row_count || !jb->row_first)
         return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory for the precompute tables");
+    if (jb->aa.adaptive) {
+        jb->probe = calloc(jb->units ? jb->units : 1, 1);
+        int ok = jb->probe != NULL;
+        for (unsigned k = 0; ok && k < jb->threads; k++)
+            ok = (jb->workers[k].probe_rows = malloc(WL_AA_PROBES * jb->N * sizeof(double))) != NULL;
+        if (!ok)
+            return wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory for the probe rows");
+    }
     double t0 = wl_now();
     if (jb->mode == WL_TRANSPORT_IMAGE) {
         jb->order = malloc(jb->units * sizeof *jb->order);
@@ -636,7 +726,7 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
     wl_context ctx = s->ctx;
     if (stats)
         WL_CHECK(wl_options_check(ctx, "wl_precompute: stats", "wl_precompute_stats", stats,
-                                  sizeof *stats, sizeof *stats));
+                                  sizeof *stats, offsetof(wl_precompute_stats, probe_pixels)));
     wl_precompute_options o;
     WL_CHECK(parse_options(ctx, opts, &o));
     wl_precompute_stats st;
@@ -666,8 +756,8 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
     wl_wlt_meta meta;
     fill_meta(&jb, &o, hash, &meta);
     const wl_output_job oj = {ctx, s, out_path, jb.mode, jb.n, jb.width, jb.height, jb.S,
-                              o.chunk_rows, o.sh_terms, jb.total_rows, hash, o.resume, &meta,
-                              jb.miss};
+                              o.chunk_rows, o.sh_terms, jb.aa.adaptive, jb.aa.tolerance,
+                              jb.total_rows, hash, o.resume, &meta, jb.miss};
     wl_output *outs = calloc(wl_transport_output_count, sizeof *outs);
     unsigned nout = 0;
     if (r == WL_OK && !outs) r = wl_fail(ctx, WL_ERROR_OUT_OF_MEMORY, "out of host memory");
@@ -751,6 +841,9 @@ wl_result wl_precompute(wl_scene scene, const char *out_path, const wl_precomput
     for (unsigned k = 0; jb.workers && k < jb.threads; k++) {
         st.camera_rays += jb.workers[k].camera_rays;
         st.occlusion_rays += jb.workers[k].occlusion_rays;
+        st.probe_pixels += jb.workers[k].probe_pixels;
+        st.refined_pixels += jb.workers[k].refined_pixels;
+        st.edge_pixels += jb.workers[k].edge_pixels;
     }
     st.rows = jb.total_rows;
     st.total_s = wl_now() - t_start;
@@ -814,7 +907,7 @@ wl_result wl_bench_rays(wl_scene scene, const wl_precompute_options *opts, uint6
     none.jb = &jb;
     worker *w0 = r == WL_OK ? &jb.workers[0] : NULL;
     if (r == WL_OK) {
-        size_t per_unit = (size_t)jb.L * jb.N;
+        size_t per_unit = (size_t)jb.L * jb.D * jb.D * jb.N; /* an edge pixel's every sub-cell */
         w0->rec_cap = (size_t)max_rays + per_unit;
         w0->rec = malloc(w0->rec_cap * sizeof *w0->rec);
         if (!w0->rec)

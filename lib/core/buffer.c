@@ -36,6 +36,13 @@ void wl_mem_free(cl_mem m)
     if (m) clReleaseMemObject(m);
 }
 
+size_t wl_mem_size(cl_mem m)
+{
+    size_t size = 0;
+    if (m && clGetMemObjectInfo(m, CL_MEM_SIZE, sizeof size, &size, NULL) != CL_SUCCESS) size = 0;
+    return size;
+}
+
 wl_result wl_buffer_create(wl_context ctx, size_t bytes, wl_buffer *out)
 {
     if (!out) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "wl_buffer_create: out is NULL");

@@ -129,6 +129,8 @@ wl_result wl_mem_alloc(wl_context ctx, size_t bytes, cl_mem *out);
 wl_result wl_mem_write(wl_context ctx, cl_mem m, size_t offset, size_t bytes, const void *src);
 wl_result wl_mem_read(wl_context ctx, cl_mem m, size_t offset, size_t bytes, void *dst);
 void wl_mem_free(cl_mem m);
+/* A buffer's size in bytes; 0 for NULL or when the query fails. */
+size_t wl_mem_size(cl_mem m);
 
 /* The whole file at path mapped read-only (lib/io/mapped_file.c): *data stays valid until
  * wl_file_unmap(*data, *size); an empty file gives size 0. Errors name the file. */
@@ -175,6 +177,16 @@ void wl_latlong_eval(const float *rgb, unsigned w, unsigned h, double u, double 
 
 /* Validates a cube size: a power of two in [1, WL_CUBE_MAX]. */
 wl_result wl_check_cube_size(wl_context ctx, unsigned n);
+/* floor(log2 v) for v >= 1 (0 for v = 0): log2 n of a cube size. */
+static inline unsigned wl_log2u(unsigned v)
+{
+    unsigned l = 0;
+    while (v > 1) {
+        v >>= 1;
+        l++;
+    }
+    return l;
+}
 
 /* Internal image I/O (lib/formats/image_io.cpp, through OpenImageIO). *rgb is malloc'ed, 3 channels,
  * in the working space (linear Rec. 709 / D65). */

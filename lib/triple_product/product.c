@@ -12,16 +12,6 @@
  * ancestors on the stack. */
 #define STACK_MAX WL_TRIPLE_STACK
 
-static unsigned log2u(unsigned v)
-{
-    unsigned l = 0;
-    while (v > 1) {
-        v >>= 1;
-        l++;
-    }
-    return l;
-}
-
 typedef struct ref_node {
     unsigned face, depth;
     uint32_t morton;
@@ -42,7 +32,7 @@ double wl_triple_product_ref(unsigned n, const wl_triple_sparse *l, const wl_tri
 {
     const wl_triple_sparse *fn[3] = {l, v, r};
     size_t at[3] = {0, 0, 0};
-    unsigned logn = log2u(n);
+    unsigned logn = wl_log2u(n);
     ref_node stack[STACK_MAX];
     unsigned sp = 0;
     double b = 0.0, abs_sum = 0.0;
@@ -145,7 +135,7 @@ void wl_triple_weights_ref(unsigned n, const wl_triple_sparse *l, const wl_tripl
 {
     const wl_triple_sparse *fn[2] = {l, r};
     size_t at[2] = {0, 0};
-    unsigned logn = log2u(n);
+    unsigned logn = wl_log2u(n);
     size_t nn = (size_t)n * n;
     memset(w, 0, WL_FACES * nn * sizeof *w);
     ref_node stack[STACK_MAX];
@@ -254,19 +244,12 @@ void wl_triple_fold_solid_angle(unsigned n, double *texels)
             for (unsigned i = 0; i < n; i++, t++) texels[t] *= wl_cube_texel_solid_angle(n, i, j);
 }
 
-static size_t mem_size(cl_mem m)
-{
-    size_t size = 0;
-    if (m && clGetMemObjectInfo(m, CL_MEM_SIZE, sizeof size, &size, NULL) != CL_SUCCESS) size = 0;
-    return size;
-}
-
 static wl_result check_mem(wl_context ctx, const char *fn, const char *what, cl_mem m,
                            size_t count, size_t elem)
 {
     if (count == 0) return WL_OK;
     if (!m) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: %s buffer is NULL", fn, what);
-    size_t have = mem_size(m);
+    size_t have = wl_mem_size(m);
     if (count > SIZE_MAX / elem || have < count * elem)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
                        "%s: %s buffer holds %zu bytes, %zu entries need %zu", fn, what, have,
@@ -295,8 +278,8 @@ wl_result wl_triple_product_mem(wl_context ctx, const wl_triple_device_args *a)
     WL_CHECK(check_mem(ctx, fn, "vertex_slice", a->vertex_slice, a->vertices, sizeof(cl_uint)));
     WL_CHECK(check_mem(ctx, fn, "out", a->out, a->vertices, sizeof(cl_float)));
     /* The term lists' lengths bound every offset the kernel follows (it clamps to them). */
-    size_t slice_terms = a->slice_key ? mem_size(a->slice_key) / sizeof(cl_uint) : 0;
-    size_t vis_terms = a->vis_key ? mem_size(a->vis_key) / sizeof(cl_uint) : 0;
+    size_t slice_terms = a->slice_key ? wl_mem_size(a->slice_key) / sizeof(cl_uint) : 0;
+    size_t vis_terms = a->vis_key ? wl_mem_size(a->vis_key) / sizeof(cl_uint) : 0;
     WL_CHECK(check_mem(ctx, fn, "slice_value", a->slice_value, slice_terms, sizeof(cl_float)));
     WL_CHECK(check_mem(ctx, fn, "vis_value", a->vis_value, vis_terms, sizeof(cl_float)));
     if (slice_terms >= UINT32_MAX || vis_terms >= UINT32_MAX)
@@ -305,7 +288,7 @@ wl_result wl_triple_product_mem(wl_context ctx, const wl_triple_device_args *a)
     cl_kernel k;
     static const char name[] = "wl_triple_product";
     WL_CHECK(wl_get_kernel(ctx, "triple", name, &k));
-    cl_uint n = a->n, logn = log2u(a->n), nv = (cl_uint)a->vertices, ns = (cl_uint)a->slices,
+    cl_uint n = a->n, logn = wl_log2u(a->n), nv = (cl_uint)a->vertices, ns = (cl_uint)a->slices,
             nl = (cl_uint)a->light_count, st = (cl_uint)slice_terms, vt = (cl_uint)vis_terms;
     /* OpenCL refuses NULL for a __global argument's cl_mem only on some platforms; an empty list
      * is passed as the out buffer, which the kernel never reads for it (count 0). */
@@ -339,13 +322,13 @@ wl_result wl_triple_dot_mem(wl_context ctx, const wl_triple_device_args *a, cl_m
     WL_CHECK(check_mem(ctx, fn, "vis_offset", a->vis_offset, a->vertices + 1, sizeof(cl_uint)));
     WL_CHECK(check_mem(ctx, fn, "vertex_slice", a->vertex_slice, a->vertices, sizeof(cl_uint)));
     WL_CHECK(check_mem(ctx, fn, "out", a->out, a->vertices, sizeof(cl_float)));
-    size_t vis_terms = a->vis_key ? mem_size(a->vis_key) / sizeof(cl_uint) : 0;
+    size_t vis_terms = a->vis_key ? wl_mem_size(a->vis_key) / sizeof(cl_uint) : 0;
     WL_CHECK(check_mem(ctx, fn, "vis_value", a->vis_value, vis_terms, sizeof(cl_float)));
     if (vis_terms >= UINT32_MAX)
         return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "%s: term lists exceed 32-bit offsets", fn);
     cl_kernel k;
     WL_CHECK(wl_get_kernel(ctx, "triple", fn, &k));
-    cl_uint n = a->n, logn = log2u(a->n), nv = (cl_uint)a->vertices, ns = (cl_uint)a->slices,
+    cl_uint n = a->n, logn = wl_log2u(a->n), nv = (cl_uint)a->vertices, ns = (cl_uint)a->slices,
             vt = (cl_uint)vis_terms, indexed = a->vis_indexed != 0;
     cl_mem vk = vis_terms ? a->vis_key : a->out, vv = vis_terms ? a->vis_value : a->out;
     WL_CHECK(wl_set_args(ctx, k, fn, 12, sizeof n, &n, sizeof logn, &logn, sizeof nv, &nv,

@@ -5,16 +5,6 @@
 
 #include "triple_product/triple.h"
 
-static unsigned log2u(unsigned v)
-{
-    unsigned l = 0;
-    while (v > 1) {
-        v >>= 1;
-        l++;
-    }
-    return l;
-}
-
 /* The highest power of two <= v (v >= 1). */
 static unsigned floor_pow2(unsigned v)
 {
@@ -193,8 +183,8 @@ uint32_t wl_triple_key(unsigned n, uint32_t index)
 {
     wl_haar_fn f;
     wl_haar_fn_decode(n, index, &f);
-    unsigned depth = f.h == 0 ? 0 : log2u(f.h) + 1;
-    uint32_t m = morton(f.y * f.side, f.x * f.side, log2u(n));
+    unsigned depth = f.h == 0 ? 0 : wl_log2u(f.h) + 1;
+    uint32_t m = morton(f.y * f.side, f.x * f.side, wl_log2u(n));
     return ((uint32_t)f.face << WL_TRIPLE_KEY_FACE_SHIFT) | (m << WL_TRIPLE_KEY_MORTON_SHIFT) |
            ((uint32_t)depth << 2) | f.type;
 }

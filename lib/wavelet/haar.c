@@ -16,22 +16,12 @@ static const char *const fwd_names[WL_HAAR_MAX_LEVELS + 1] = {"wl_haar_fwd1", "w
 static const char *const inv_names[WL_HAAR_MAX_LEVELS + 1] = {"wl_haar_inv1", "wl_haar_inv2",
                                                                "wl_haar_inv4", "wl_haar_inv8"};
 
-static unsigned log2u(unsigned v)
-{
-    unsigned l = 0;
-    while (v > 1) {
-        v >>= 1;
-        l++;
-    }
-    return l;
-}
-
 /* Levels done by each forward pass, finest first; the inverse runs the list backwards. Full
  * passes come first so that the pass over the whole signal (the one that costs bandwidth) does
  * the most levels. */
 static unsigned plan_passes(unsigned n, unsigned levels[WL_HAAR_MAX_PASSES])
 {
-    unsigned k = log2u(n);
+    unsigned k = wl_log2u(n);
     if (k == 0) {
         levels[0] = 0; /* n = 1: a strided copy */
         return 1;
@@ -59,13 +49,6 @@ static void haar_state_destroy(wl_context ctx, void *state)
 
 static const wl_module_desc haar_module = {"Haar scratch", sizeof(haar_state), haar_state_destroy};
 
-static size_t mem_size(cl_mem m)
-{
-    size_t size = 0;
-    if (m && clGetMemObjectInfo(m, CL_MEM_SIZE, sizeof size, &size, NULL) != CL_SUCCESS) size = 0;
-    return size;
-}
-
 /* Grows ctx's scratch image i to at least need[i] bytes and returns the images in scratch; the
  * queue is in order, so a buffer released here outlives the kernels already queued on it
  * (OpenCL defers the release). */
@@ -75,7 +58,7 @@ static wl_result ensure_scratch(wl_context ctx, const size_t need[2], cl_mem scr
     WL_CHECK(wl_module_state(ctx, &haar_module, &state));
     haar_state *h = state;
     for (int i = 0; i < 2; i++) {
-        if (need[i] == 0 || mem_size(h->scratch[i]) >= need[i]) continue;
+        if (need[i] == 0 || wl_mem_size(h->scratch[i]) >= need[i]) continue;
         wl_mem_free(h->scratch[i]);
         h->scratch[i] = NULL;
         WL_CHECK(wl_mem_alloc(ctx, need[i], &h->scratch[i]));
@@ -116,7 +99,7 @@ static wl_result check_strided(wl_context ctx, const char *fn, const char *what,
                            "%s: %s strides %zu (signal) and %zu (element) make signals overlap",
                            fn, what, sig, elem);
     }
-    size_t have = mem_size(m);
+    size_t have = wl_mem_size(m);
     if (have < floats * sizeof(float))
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT,
                        "%s: %s buffer holds %zu bytes, %zu signals of 6x%ux%u need %zu", fn, what,
@@ -194,7 +177,7 @@ wl_result wl_haar_forward_mem(wl_context ctx, unsigned n, size_t count, cl_mem i
         cl_ulong dst_sig = last ? (cl_ulong)WL_FACES * n * n : (cl_ulong)WL_FACES * mo * mo;
         cl_ulong dst_face = last ? (cl_ulong)n * n : (cl_ulong)mo * mo;
         cl_uint dst_row = last ? n : mo;
-        cl_uint cm = m, lt = log2u(mo);
+        cl_uint cm = m, lt = wl_log2u(mo);
         /* Tiles: one work-item per output texel; strip: one per four input rows of a face. */
         cl_uint tiles = (cl_uint)(count * WL_FACES * (use_strip ? m / 4 : mo * mo));
         WL_CHECK(wl_set_args(ctx, k, name, 12, sizeof(cl_mem), &src, sizeof src_sig, &src_sig,
@@ -245,7 +228,7 @@ wl_result wl_haar_inverse_mem(wl_context ctx, unsigned n, size_t count, cl_mem i
         cl_mem dst = finest ? out : scratch[(p - 1) % 2];
         cl_ulong dst_sig = finest ? out_signal_stride : (cl_ulong)WL_FACES * m * m;
         cl_ulong dst_elem = finest ? out_elem_stride : 1;
-        cl_uint cm = m, lt = log2u(mi);
+        cl_uint cm = m, lt = wl_log2u(mi);
         cl_uint tiles = (cl_uint)(count * WL_FACES * mi * mi);
         WL_CHECK(wl_set_args(ctx, k, name, 12, sizeof(cl_mem), &lo, sizeof lo_sig, &lo_sig,
                              sizeof lo_face, &lo_face, sizeof lo_row, &lo_row, sizeof(cl_mem), &in,

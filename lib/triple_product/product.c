@@ -27,71 +27,91 @@ static int sign_of(unsigned type, unsigned qy, unsigned qx)
     return qx == qy ? 1 : -1;
 }
 
+/* The walk's next node: the smallest key left in the `count` lists, with every list's terms at
+ * that square gathered into q by type; 0 when all lists are done. */
+static int next_node(const wl_triple_sparse *const *fn, size_t *at, int count, ref_node *q,
+                     uint64_t *terms)
+{
+    uint32_t kmin = UINT32_MAX;
+    for (int f = 0; f < count; f++)
+        if (at[f] < fn[f]->count && fn[f]->key[at[f]] < kmin) kmin = fn[f]->key[at[f]];
+    if (kmin == UINT32_MAX) return 0;
+    uint32_t node = kmin >> 2;
+    memset(q, 0, sizeof *q);
+    q->face = kmin >> WL_TRIPLE_KEY_FACE_SHIFT;
+    q->morton = (kmin >> WL_TRIPLE_KEY_MORTON_SHIFT) & WL_TRIPLE_KEY_MORTON_MASK;
+    q->depth = (kmin >> 2) & 15u;
+    for (int f = 0; f < count; f++)
+        while (at[f] < fn[f]->count && (fn[f]->key[at[f]] >> 2) == node) {
+            unsigned t = fn[f]->key[at[f]] & 3u;
+            if (t < 3) q->c[f][t] = fn[f]->value[at[f]];
+            at[f]++;
+            (*terms)++;
+        }
+    return 1;
+}
+
+/* The stack's depth once what does not contain q is popped (preorder: it contains nothing later
+ * either), so that the top, if any, is q's nearest ancestor present. */
+static unsigned pop_to_ancestor(const ref_node *stack, unsigned sp, const ref_node *q,
+                                unsigned logn, uint64_t *pops)
+{
+    while (sp > 0) {
+        const ref_node *a = &stack[sp - 1];
+        if (a->face == q->face && a->depth < q->depth) {
+            if (a->depth == 0) break;
+            unsigned ls = logn - (a->depth - 1); /* log2 of a's side */
+            if ((q->morton >> (2 * ls)) == (a->morton >> (2 * ls))) break;
+        }
+        sp--;
+        (*pops)++;
+    }
+    return sp;
+}
+
+/* q's parent sums (p, and pa of |coefficients|) for the first `count` functions, from its
+ * nearest ancestor a (NULL: none, and they stay 0). */
+static void parent_sums(ref_node *q, const ref_node *a, int count, unsigned n, unsigned logn)
+{
+    if (!a) return;
+    if (a->depth == 0) {
+        for (int f = 0; f < count; f++) {
+            q->p[f] = a->c[f][0] / n;
+            q->pa[f] = fabs(q->p[f]);
+        }
+        return;
+    }
+    unsigned ls = logn - (a->depth - 1);
+    unsigned qx = (q->morton >> (2 * (ls - 1))) & 1u;
+    unsigned qy = (q->morton >> (2 * (ls - 1) + 1)) & 1u;
+    double inv = 1.0 / (double)(1u << ls);
+    for (int f = 0; f < count; f++) {
+        double s = 0.0, sa = 0.0;
+        for (unsigned t = 0; t < 3; t++) {
+            s += sign_of(t, qy, qx) * a->c[f][t];
+            sa += fabs(a->c[f][t]);
+        }
+        q->p[f] = a->p[f] + s * inv;
+        q->pa[f] = a->pa[f] + sa * inv;
+    }
+}
+
 double wl_triple_product_ref(unsigned n, const wl_triple_sparse *l, const wl_triple_sparse *v,
                              const wl_triple_sparse *r, wl_triple_stats *stats)
 {
-    const wl_triple_sparse *fn[3] = {l, v, r};
+    const wl_triple_sparse *const fn[3] = {l, v, r};
     size_t at[3] = {0, 0, 0};
     unsigned logn = wl_log2u(n);
     ref_node stack[STACK_MAX];
     unsigned sp = 0;
     double b = 0.0, abs_sum = 0.0;
     uint64_t nodes = 0, terms = 0, pops = 0;
-    for (;;) {
-        uint32_t kmin = UINT32_MAX;
-        for (int f = 0; f < 3; f++)
-            if (at[f] < fn[f]->count && fn[f]->key[at[f]] < kmin) kmin = fn[f]->key[at[f]];
-        if (kmin == UINT32_MAX) break;
-        uint32_t node = kmin >> 2;
-        ref_node q;
-        memset(&q, 0, sizeof q);
-        q.face = kmin >> WL_TRIPLE_KEY_FACE_SHIFT;
-        q.morton = (kmin >> WL_TRIPLE_KEY_MORTON_SHIFT) & WL_TRIPLE_KEY_MORTON_MASK;
-        q.depth = (kmin >> 2) & 15u;
-        for (int f = 0; f < 3; f++)
-            while (at[f] < fn[f]->count && (fn[f]->key[at[f]] >> 2) == node) {
-                unsigned t = fn[f]->key[at[f]] & 3u;
-                if (t < 3) q.c[f][t] = fn[f]->value[at[f]];
-                at[f]++;
-                terms++;
-            }
+    ref_node q;
+    while (next_node(fn, at, 3, &q, &terms)) {
         nodes++;
         if (q.depth > logn) continue; /* not a coefficient of this cube size (as the kernel) */
-        /* The nearest ancestor present: pop what does not contain q (preorder: it contains
-         * nothing later either). */
-        while (sp > 0) {
-            const ref_node *a = &stack[sp - 1];
-            if (a->face == q.face && a->depth < q.depth) {
-                if (a->depth == 0) break;
-                unsigned ls = logn - (a->depth - 1); /* log2 of a's side */
-                if ((q.morton >> (2 * ls)) == (a->morton >> (2 * ls))) break;
-            }
-            sp--;
-            pops++;
-        }
-        if (sp > 0) {
-            const ref_node *a = &stack[sp - 1];
-            if (a->depth == 0) {
-                for (int f = 0; f < 3; f++) {
-                    q.p[f] = a->c[f][0] / n;
-                    q.pa[f] = fabs(q.p[f]);
-                }
-            } else {
-                unsigned ls = logn - (a->depth - 1);
-                unsigned qx = (q.morton >> (2 * (ls - 1))) & 1u;
-                unsigned qy = (q.morton >> (2 * (ls - 1) + 1)) & 1u;
-                double inv = 1.0 / (double)(1u << ls);
-                for (int f = 0; f < 3; f++) {
-                    double s = 0.0, sa = 0.0;
-                    for (unsigned t = 0; t < 3; t++) {
-                        s += sign_of(t, qy, qx) * a->c[f][t];
-                        sa += fabs(a->c[f][t]);
-                    }
-                    q.p[f] = a->p[f] + s * inv;
-                    q.pa[f] = a->pa[f] + sa * inv;
-                }
-            }
-        }
+        sp = pop_to_ancestor(stack, sp, &q, logn, &pops);
+        parent_sums(&q, sp > 0 ? &stack[sp - 1] : NULL, 3, n, logn);
         const double(*c)[3] = q.c;
         if (q.depth == 0) { /* (a) */
             double term = c[0][0] * c[1][0] * c[2][0] / n;
@@ -133,7 +153,7 @@ double wl_triple_product_ref(unsigned n, const wl_triple_sparse *l, const wl_tri
 void wl_triple_weights_ref(unsigned n, const wl_triple_sparse *l, const wl_triple_sparse *r,
                            double *w, wl_triple_stats *stats)
 {
-    const wl_triple_sparse *fn[2] = {l, r};
+    const wl_triple_sparse *const fn[2] = {l, r};
     size_t at[2] = {0, 0};
     unsigned logn = wl_log2u(n);
     size_t nn = (size_t)n * n;
@@ -141,51 +161,12 @@ void wl_triple_weights_ref(unsigned n, const wl_triple_sparse *l, const wl_tripl
     ref_node stack[STACK_MAX];
     unsigned sp = 0;
     uint64_t nodes = 0, terms = 0, pops = 0, updates = 0;
-    for (;;) {
-        uint32_t kmin = UINT32_MAX;
-        for (int f = 0; f < 2; f++)
-            if (at[f] < fn[f]->count && fn[f]->key[at[f]] < kmin) kmin = fn[f]->key[at[f]];
-        if (kmin == UINT32_MAX) break;
-        uint32_t node = kmin >> 2;
-        ref_node q;
-        memset(&q, 0, sizeof q);
-        q.face = kmin >> WL_TRIPLE_KEY_FACE_SHIFT;
-        q.morton = (kmin >> WL_TRIPLE_KEY_MORTON_SHIFT) & WL_TRIPLE_KEY_MORTON_MASK;
-        q.depth = (kmin >> 2) & 15u;
-        for (int f = 0; f < 2; f++)
-            while (at[f] < fn[f]->count && (fn[f]->key[at[f]] >> 2) == node) {
-                unsigned t = fn[f]->key[at[f]] & 3u;
-                if (t < 3) q.c[f][t] = fn[f]->value[at[f]];
-                at[f]++;
-                terms++;
-            }
+    ref_node q;
+    while (next_node(fn, at, 2, &q, &terms)) {
         nodes++;
         if (q.depth > logn || q.face >= WL_FACES) continue;
-        while (sp > 0) {
-            const ref_node *a = &stack[sp - 1];
-            if (a->face == q.face && a->depth < q.depth) {
-                if (a->depth == 0) break;
-                unsigned ls = logn - (a->depth - 1);
-                if ((q.morton >> (2 * ls)) == (a->morton >> (2 * ls))) break;
-            }
-            sp--;
-            pops++;
-        }
-        if (sp > 0) {
-            const ref_node *a = &stack[sp - 1];
-            if (a->depth == 0) {
-                for (int f = 0; f < 2; f++) q.p[f] = a->c[f][0] / n;
-            } else {
-                unsigned ls = logn - (a->depth - 1);
-                unsigned qx = (q.morton >> (2 * (ls - 1))) & 1u;
-                unsigned qy = (q.morton >> (2 * (ls - 1) + 1)) & 1u;
-                for (int f = 0; f < 2; f++) {
-                    double s = 0.0;
-                    for (unsigned t = 0; t < 3; t++) s += sign_of(t, qy, qx) * a->c[f][t];
-                    q.p[f] = a->p[f] + s / (double)(1u << ls);
-                }
-            }
-        }
+        sp = pop_to_ancestor(stack, sp, &q, logn, &pops);
+        parent_sums(&q, sp > 0 ? &stack[sp - 1] : NULL, 2, n, logn); /* p[0] of L, p[1] of R */
         const double *L = q.c[0], *R = q.c[1];
         double *wf = w + q.face * nn;
         if (q.depth == 0) {

@@ -78,6 +78,30 @@ def pareto_front(points):
     return front
 
 
+def _reach(rows, target, key, field, settle=None):
+    """The smallest value of field (frame_ms or terms) at which one method's error key is <=
+    target, the reading time_to_reach and terms_to_reach share: every point at or below the
+    target is a candidate as swept; between consecutive points (by terms) whose errors straddle
+    it, log(field) is interpolated linearly against log(error), then settle(value, a, b) when
+    given. Returns (value, how), or (None, "not reached")."""
+    pts = sorted((r for r in rows if r.get(key) is not None), key=lambda r: r["terms"])
+    best, how = None, "not reached"
+    for r in pts:
+        if r[key] <= target and (best is None or r[field] < best):
+            best, how = r[field], "sweep point k=%d" % r["terms"]
+    for a, b in zip(pts, pts[1:]):
+        ea, eb = a[key], b[key]
+        if not (ea > target >= eb) or eb <= 0 or a[field] <= 0 or b[field] <= 0:
+            continue
+        f = (math.log(target) - math.log(ea)) / (math.log(eb) - math.log(ea))
+        v = math.exp(math.log(a[field]) + f * (math.log(b[field]) - math.log(a[field])))
+        if settle:
+            v = settle(v, a, b)
+        if best is None or v < best:
+            best, how = v, "interpolated k=%d..%d" % (a["terms"], b["terms"])
+    return best, how
+
+
 def time_to_reach(rows, target, key="image_rel_l2"):
     """The smallest frame time at which one method's image error is <= target.
 
@@ -86,20 +110,7 @@ def time_to_reach(rows, target, key="image_rel_l2"):
     log(time) against log(error); every point at or below the target is a candidate as measured.
     Returns (ms, how) with how = "interpolated k=a..b" or "sweep point k=a", or (None, "not
     reached")."""
-    pts = sorted((r for r in rows if r.get(key) is not None), key=lambda r: r["terms"])
-    best, how = None, "not reached"
-    for r in pts:
-        if r[key] <= target and (best is None or r["frame_ms"] < best):
-            best, how = r["frame_ms"], "sweep point k=%d" % r["terms"]
-    for a, b in zip(pts, pts[1:]):
-        ea, eb = a[key], b[key]
-        if not (ea > target >= eb) or eb <= 0 or a["frame_ms"] <= 0 or b["frame_ms"] <= 0:
-            continue
-        f = (math.log(target) - math.log(ea)) / (math.log(eb) - math.log(ea))
-        t = math.exp(math.log(a["frame_ms"]) + f * (math.log(b["frame_ms"]) - math.log(a["frame_ms"])))
-        if best is None or t < best:
-            best, how = t, "interpolated k=%d..%d" % (a["terms"], b["terms"])
-    return best, how
+    return _reach(rows, target, key, "frame_ms")
 
 
 def terms_to_reach(rows, target, key="image_rel_l2"):
@@ -110,21 +121,8 @@ def terms_to_reach(rows, target, key="image_rel_l2"):
     against log(error) and rounded up to a whole term; every point at or below the target is a
     candidate as swept. Returns (terms, how) with how as time_to_reach's, or (None, "not
     reached")."""
-    pts = sorted((r for r in rows if r.get(key) is not None), key=lambda r: r["terms"])
-    best, how = None, "not reached"
-    for r in pts:
-        if r[key] <= target and (best is None or r["terms"] < best):
-            best, how = r["terms"], "sweep point k=%d" % r["terms"]
-    for a, b in zip(pts, pts[1:]):
-        ea, eb = a[key], b[key]
-        if not (ea > target >= eb) or eb <= 0 or a["terms"] <= 0:
-            continue
-        f = (math.log(target) - math.log(ea)) / (math.log(eb) - math.log(ea))
-        k = math.exp(math.log(a["terms"]) + f * (math.log(b["terms"]) - math.log(a["terms"])))
-        k = min(b["terms"], max(a["terms"] + 1, int(math.ceil(k - 1e-9))))
-        if best is None or k < best:
-            best, how = k, "interpolated k=%d..%d" % (a["terms"], b["terms"])
-    return best, how
+    return _reach(rows, target, key, "terms",
+                  lambda k, a, b: min(b["terms"], max(a["terms"] + 1, int(math.ceil(k - 1e-9)))))
 
 
 def at_terms(rows, k, key="image_rel_l2"):

@@ -22,15 +22,22 @@ function(e2e_relight)
   e2e_run(out ${RELIGHT} ${ARGN})
 endfunction()
 
-# e2e_diff(<prefix> A B [exr_compare diff options]): compares A against B; sets <prefix>_rel_l2,
-# <prefix>_max_abs and <prefix>_mean_rel. Fails the test when a bound given in the options fails.
-function(e2e_diff prefix a b)
+# e2e_inject_args(<var>): the options that make a comparison apply INJECT to its first image
+# (exr_compare diff and tests/mitsuba/compare.py spell them alike); empty without INJECT.
+function(e2e_inject_args var)
   set(inj)
   if(INJECT STREQUAL "scale")
     set(inj --scale-a 1.05)
   elseif(INJECT STREQUAL "rotate")
     set(inj --rotate-a)
   endif()
+  set(${var} ${inj} PARENT_SCOPE)
+endfunction()
+
+# e2e_diff(<prefix> A B [exr_compare diff options]): compares A against B; sets <prefix>_rel_l2,
+# <prefix>_max_abs and <prefix>_mean_rel. Fails the test when a bound given in the options fails.
+function(e2e_diff prefix a b)
+  e2e_inject_args(inj)
   e2e_run(out ${COMPARE} diff ${a} ${b} ${inj} ${ARGN})
   foreach(m rel_l2 max_abs mean_rel)
     if(NOT out MATCHES "${m}=([^ ]+)")

@@ -52,6 +52,28 @@ static int cmp_double(const void *a, const void *b)
         }                                                                                   \
     } while (0)
 
+/* One frame: the walk (weights NULL) or the dot form over the weights. */
+static wl_result launch(wl_context ctx, const wl_triple_device_args *a, cl_mem weights)
+{
+    return weights ? wl_triple_dot_mem(ctx, a, weights) : wl_triple_product_mem(ctx, a);
+}
+
+/* reps timed frames into ms, ascending, after one that builds the kernel. */
+static int time_frames(wl_context ctx, const wl_triple_device_args *a, cl_mem weights,
+                       unsigned reps, double *ms)
+{
+    FAIL(ctx, launch(ctx, a, weights));
+    FAIL(ctx, wl_finish(ctx));
+    for (unsigned r = 0; r < reps; r++) {
+        double t0 = wl_now();
+        FAIL(ctx, launch(ctx, a, weights));
+        FAIL(ctx, wl_finish(ctx));
+        ms[r] = (wl_now() - t0) * 1e3;
+    }
+    qsort(ms, reps, sizeof *ms, cmp_double);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     unsigned n = argc > 1 ? (unsigned)atoi(argv[1]) : 32;
@@ -98,16 +120,8 @@ int main(int argc, char **argv)
         FAIL(ctx, wl_mem_write(ctx, *up[u].m, 0, up[u].bytes, up[u].src));
     }
     FAIL(ctx, wl_mem_alloc(ctx, vertices * sizeof(float), &a.out));
-    FAIL(ctx, wl_triple_product_mem(ctx, &a)); /* builds the kernel */
-    FAIL(ctx, wl_finish(ctx));
     double *ms = malloc(reps * sizeof *ms);
-    for (unsigned r = 0; r < reps; r++) {
-        double t0 = wl_now();
-        FAIL(ctx, wl_triple_product_mem(ctx, &a));
-        FAIL(ctx, wl_finish(ctx));
-        ms[r] = (wl_now() - t0) * 1e3;
-    }
-    qsort(ms, reps, sizeof *ms, cmp_double);
+    if (time_frames(ctx, &a, NULL, reps, ms)) return 1;
     double med = ms[reps / 2];
     /* The dot form: W per slice on the host (double, then float), B = V . W on the device. */
     size_t per = (size_t)6 * n * n;
@@ -128,16 +142,8 @@ int main(int argc, char **argv)
     cl_mem wmem;
     FAIL(ctx, wl_mem_alloc(ctx, slices * per * sizeof *wf, &wmem));
     FAIL(ctx, wl_mem_write(ctx, wmem, 0, slices * per * sizeof *wf, wf));
-    FAIL(ctx, wl_triple_dot_mem(ctx, &a, wmem));
-    FAIL(ctx, wl_finish(ctx));
     double *dms = malloc(reps * sizeof *dms);
-    for (unsigned r = 0; r < reps; r++) {
-        double t0 = wl_now();
-        FAIL(ctx, wl_triple_dot_mem(ctx, &a, wmem));
-        FAIL(ctx, wl_finish(ctx));
-        dms[r] = (wl_now() - t0) * 1e3;
-    }
-    qsort(dms, reps, sizeof *dms, cmp_double);
+    if (time_frames(ctx, &a, wmem, reps, dms)) return 1;
     double dmed = dms[reps / 2];
     /* The same with coefficient indices instead of keys (no decode). */
     uint32_t *vi = malloc(vtot * sizeof *vi);
@@ -148,16 +154,8 @@ int main(int argc, char **argv)
     wl_triple_device_args ai = a;
     ai.vis_key = imem;
     ai.vis_indexed = 1;
-    FAIL(ctx, wl_triple_dot_mem(ctx, &ai, wmem));
-    FAIL(ctx, wl_finish(ctx));
     double *ims = malloc(reps * sizeof *ims);
-    for (unsigned r = 0; r < reps; r++) {
-        double t0 = wl_now();
-        FAIL(ctx, wl_triple_dot_mem(ctx, &ai, wmem));
-        FAIL(ctx, wl_finish(ctx));
-        ims[r] = (wl_now() - t0) * 1e3;
-    }
-    qsort(ims, reps, sizeof *ims, cmp_double);
+    if (time_frames(ctx, &ai, wmem, reps, ims)) return 1;
     double imed = ims[reps / 2];
     double gbps = 0.0;
     FAIL(ctx, wl_measure_bandwidth(ctx, (size_t)64 << 20, 5, &gbps));
@@ -186,6 +184,7 @@ int main(int argc, char **argv)
     free(wd);
     free(kv);
     free(dms);
+    free(ms);
     for (size_t u = 0; u < sizeof up / sizeof up[0]; u++) wl_mem_free(*up[u].m);
     wl_mem_free(a.out);
     wl_context_release(ctx);

@@ -20,13 +20,6 @@ typedef struct ref_node {
     double c[3][3]; /* coefficients of L, V, R by type (the scaling value in [f][0] at depth 0) */
 } ref_node;
 
-static int sign_of(unsigned type, unsigned qy, unsigned qx)
-{
-    if (type == 0) return qx ? -1 : 1;
-    if (type == 1) return qy ? -1 : 1;
-    return qx == qy ? 1 : -1;
-}
-
 /* The walk's next node: the smallest key left in the `count` lists, with every list's terms at
  * that square gathered into q by type; 0 when all lists are done. */
 static int next_node(const wl_triple_sparse *const *fn, size_t *at, int count, ref_node *q,
@@ -88,7 +81,7 @@ static void parent_sums(ref_node *q, const ref_node *a, int count, unsigned n, u
     for (int f = 0; f < count; f++) {
         double s = 0.0, sa = 0.0;
         for (unsigned t = 0; t < 3; t++) {
-            s += sign_of(t, qy, qx) * a->c[f][t];
+            s += wl_triple_quadrant_sign(t, qy, qx) * a->c[f][t];
             sa += fabs(a->c[f][t]);
         }
         q->p[f] = a->p[f] + s * inv;
@@ -173,11 +166,8 @@ void wl_triple_weights_ref(unsigned n, const wl_triple_sparse *l, const wl_tripl
             wf[0] += L[0] * R[0] / n; /* (a) */
         } else {
             unsigned h = 1u << (q.depth - 1), side = n / h;
-            unsigned row0 = 0, col0 = 0; /* the square's top-left texel, from the Morton code */
-            for (unsigned bit = 0; bit < logn; bit++) {
-                col0 |= ((q.morton >> (2 * bit)) & 1u) << bit;
-                row0 |= ((q.morton >> (2 * bit + 1)) & 1u) << bit;
-            }
+            unsigned row0, col0; /* the square's top-left texel, from the Morton code */
+            wl_triple_morton_split(q.morton, logn, &row0, &col0);
             unsigned y = row0 / side, x = col0 / side;
             size_t ih = (size_t)y * n + x + h, iv = (size_t)(y + h) * n + x,
                    id = (size_t)(y + h) * n + x + h;
@@ -198,9 +188,10 @@ void wl_triple_weights_ref(unsigned n, const wl_triple_sparse *l, const wl_tripl
                     unsigned gs = n / g, gy = row0 / gs, gx = col0 / gs;
                     unsigned qy = (row0 % gs) >= gs / 2, qx = (col0 % gs) >= gs / 2;
                     double dv = d / gs;
-                    wf[(size_t)gy * n + gx + g] += sign_of(0, qy, qx) * dv;
-                    wf[(size_t)(gy + g) * n + gx] += sign_of(1, qy, qx) * dv;
-                    wf[(size_t)(gy + g) * n + gx + g] += sign_of(2, qy, qx) * dv;
+                    size_t sq = (size_t)gy * n + gx;
+                    wf[sq + g] += wl_triple_quadrant_sign(WL_TRIPLE_H, qy, qx) * dv;
+                    wf[sq + (size_t)g * n] += wl_triple_quadrant_sign(WL_TRIPLE_V, qy, qx) * dv;
+                    wf[sq + (size_t)g * n + g] += wl_triple_quadrant_sign(WL_TRIPLE_D, qy, qx) * dv;
                     updates += 3;
                 }
                 updates++;

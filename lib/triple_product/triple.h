@@ -54,6 +54,30 @@ size_t wl_tripling_enumerate(unsigned n, wl_triple_entry *out, size_t cap);
 uint32_t wl_triple_key(unsigned n, uint32_t index);
 uint32_t wl_triple_key_index(unsigned n, uint32_t key);
 
+/* The texel row and column of the low `bits` bit pairs of a key's Morton code. */
+static inline void wl_triple_morton_split(uint32_t m, unsigned bits, unsigned *row, unsigned *col)
+{
+    unsigned r = 0, c = 0;
+    for (unsigned b = 0; b < bits; b++) {
+        c |= ((m >> (2 * b)) & 1u) << b;
+        r |= ((m >> (2 * b + 1)) & 1u) << b;
+    }
+    *row = r;
+    *col = c;
+}
+
+/* The sign (+1 or -1) of a wavelet of type t on the quadrant (qy, qx) of its square, qy = 1 the
+ * lower half (larger rows), qx = 1 the right half: horizontal detail (a - b + c - d) / 2 is + on
+ * the left column, vertical (a + b - c - d) / 2 on the top row, diagonal on a and d. */
+static inline int wl_triple_quadrant_sign(unsigned type, unsigned qy, unsigned qx)
+{
+    switch (type) {
+    case WL_TRIPLE_H: return qx ? -1 : 1;
+    case WL_TRIPLE_V: return qy ? -1 : 1;
+    default: return qx == qy ? 1 : -1;
+    }
+}
+
 /* A sparse function in the Haar basis: count terms, keys strictly ascending (wl_triple_key). */
 typedef struct wl_triple_sparse {
     size_t count;

@@ -54,18 +54,6 @@ static uint32_t wavelet_index(unsigned n, unsigned face, unsigned h, unsigned ty
     return (uint32_t)((size_t)face * n * n + (size_t)row * n + col);
 }
 
-/* The sign (+1 or -1) of a wavelet of type t on the quadrant (qy, qx) of its square, qy = 1 the
- * lower half (larger rows), qx = 1 the right half: horizontal detail (a - b + c - d) / 2 is + on
- * the left column, vertical (a + b - c - d) / 2 on the top row, diagonal on a and d. */
-static int quadrant_sign(unsigned type, unsigned qy, unsigned qx)
-{
-    switch (type) {
-    case WL_TRIPLE_H: return qx ? -1 : 1;
-    case WL_TRIPLE_V: return qy ? -1 : 1;
-    default: return qx == qy ? 1 : -1;
-    }
-}
-
 static double fn_value(unsigned n, const wl_haar_fn *f, unsigned face, unsigned row, unsigned col)
 {
     if (face != f->face) return 0.0;
@@ -73,7 +61,7 @@ static double fn_value(unsigned n, const wl_haar_fn *f, unsigned face, unsigned 
     unsigned s = f->side;
     if (row / s != f->y || col / s != f->x) return 0.0;
     unsigned qy = (row % s) >= s / 2, qx = (col % s) >= s / 2;
-    return quadrant_sign(f->type, qy, qx) / (double)s;
+    return wl_triple_quadrant_sign(f->type, qy, qx) / (double)s;
 }
 
 double wl_haar_fn_value(unsigned n, uint32_t index, unsigned face, unsigned row, unsigned col)
@@ -162,7 +150,7 @@ size_t wl_tripling_enumerate(unsigned n, wl_triple_entry *out, size_t cap)
                             for (unsigned u = 0; u < 3; u++)
                                 at = put(out, cap, at, w[t], w[t],
                                          wavelet_index(n, f, g, u, gy, gx),
-                                         quadrant_sign(u, qy, qx) / (double)gside);
+                                         wl_triple_quadrant_sign(u, qy, qx) / (double)gside);
                         }
                     }
                 }
@@ -195,11 +183,8 @@ uint32_t wl_triple_key_index(unsigned n, uint32_t key)
     uint32_t m = (key >> WL_TRIPLE_KEY_MORTON_SHIFT) & WL_TRIPLE_KEY_MORTON_MASK;
     unsigned depth = (key >> 2) & 15u, type = key & 3u;
     if (depth == 0) return (uint32_t)((size_t)face * n * n);
-    unsigned row = 0, col = 0;
-    for (unsigned b = 0; b < 9; b++) {
-        col |= ((m >> (2 * b)) & 1u) << b;
-        row |= ((m >> (2 * b + 1)) & 1u) << b;
-    }
+    unsigned row, col;
+    wl_triple_morton_split(m, 9, &row, &col);
     unsigned h = 1u << (depth - 1), side = n / h;
     return wavelet_index(n, face, h, type, row / side, col / side);
 }

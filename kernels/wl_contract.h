@@ -52,6 +52,9 @@
 #define WL_TRIPLE_KEY_FACE_SHIFT 24
 #define WL_TRIPLE_KEY_MORTON_SHIFT 6
 #define WL_TRIPLE_KEY_MORTON_MASK 0x3ffffu
+#define WL_TRIPLE_KEY_NODE_SHIFT 2   /* key >> 2: the square (face, Morton code, depth) */
+#define WL_TRIPLE_KEY_DEPTH_MASK 15u /* of key >> WL_TRIPLE_KEY_NODE_SHIFT */
+#define WL_TRIPLE_KEY_TYPE_MASK 3u   /* H, V, D (the scaling value: 0 at depth 0) */
 #define WL_TRIPLE_STACK 10
 
 #endif

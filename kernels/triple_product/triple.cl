@@ -5,12 +5,15 @@
  * wl_triple_product_ref (lib/triple_product/product.c); docs/TRIPLE.md derives it. */
 
 #define WL_TRIPLE_END 0xffffffffu
+/* The fields of a node id (key >> WL_TRIPLE_KEY_NODE_SHIFT). */
+#define WL_TRIPLE_NODE_FACE_SHIFT (WL_TRIPLE_KEY_FACE_SHIFT - WL_TRIPLE_KEY_NODE_SHIFT)
+#define WL_TRIPLE_NODE_MORTON_SHIFT (WL_TRIPLE_KEY_MORTON_SHIFT - WL_TRIPLE_KEY_NODE_SHIFT)
 
 /* Reads the terms of list [*at, end) that belong to node into x0..x2 (H, V, D or the scaling
  * value in x0); advances *at and *head (the next key, WL_TRIPLE_END past the end). */
 #define WL_TRIPLE_TAKE(keys, values, at, end, head, node, x0, x1, x2)                     \
-    while (at < end && (head >> 2) == node) {                                             \
-        uint t_ = head & 3u;                                                              \
+    while (at < end && (head >> WL_TRIPLE_KEY_NODE_SHIFT) == node) {                      \
+        uint t_ = head & WL_TRIPLE_KEY_TYPE_MASK;                                         \
         float v_ = values[at];                                                            \
         x0 = t_ == 0 ? v_ : x0;                                                           \
         x1 = t_ == 1 ? v_ : x1;                                                           \
@@ -44,8 +47,8 @@ __kernel void wl_triple_product(uint n, uint logn, uint vertices, uint slices, u
     at[1] = min(vis_offset[v], vis_terms);
     end[1] = clamp(vis_offset[v + 1], at[1], vis_terms);
 
-    /* The stack of ancestors present: node id (key >> 2), parent sums and coefficients of L, V
-     * and R (a root keeps its scaling value in the H slot and 0 elsewhere). */
+    /* The stack of ancestors present: node id (key >> WL_TRIPLE_KEY_NODE_SHIFT), parent sums and
+     * coefficients of L, V and R (a root keeps its scaling value in the H slot and 0 elsewhere). */
     uint st_node[WL_TRIPLE_STACK];
     float4 st_p[WL_TRIPLE_STACK];  /* P_L, P_V, P_R */
     float4 st_h[WL_TRIPLE_STACK], st_v[WL_TRIPLE_STACK], st_d[WL_TRIPLE_STACK];
@@ -59,26 +62,26 @@ __kernel void wl_triple_product(uint n, uint logn, uint vertices, uint slices, u
     for (;;) {
         uint kmin = min(min(kl, kv), kr);
         if (kmin == WL_TRIPLE_END) break;
-        uint node = kmin >> 2;
+        uint node = kmin >> WL_TRIPLE_KEY_NODE_SHIFT;
         float lh = 0.0f, lv = 0.0f, ld = 0.0f, vh = 0.0f, vv = 0.0f, vd = 0.0f, rh = 0.0f,
               rv = 0.0f, rd = 0.0f;
         WL_TRIPLE_TAKE(light_key, light_value, al, el, kl, node, lh, lv, ld);
         WL_TRIPLE_TAKE(vis_key, vis_value, av, ev, kv, node, vh, vv, vd);
         WL_TRIPLE_TAKE(slice_key, slice_value, ar, er, kr, node, rh, rv, rd);
-        uint face = node >> (WL_TRIPLE_KEY_FACE_SHIFT - 2), depth = node & 15u;
-        uint morton = (node >> (WL_TRIPLE_KEY_MORTON_SHIFT - 2)) & WL_TRIPLE_KEY_MORTON_MASK;
+        uint face = node >> WL_TRIPLE_NODE_FACE_SHIFT, depth = node & WL_TRIPLE_KEY_DEPTH_MASK;
+        uint morton = (node >> WL_TRIPLE_NODE_MORTON_SHIFT) & WL_TRIPLE_KEY_MORTON_MASK;
         if (depth > logn) continue; /* not a coefficient of this cube size */
         float4 p = (float4)(0.0f);
         while (sp > 0) {
             uint a = st_node[sp - 1];
-            uint adepth = a & 15u;
-            if ((a >> (WL_TRIPLE_KEY_FACE_SHIFT - 2)) == face && adepth < depth) {
+            uint adepth = a & WL_TRIPLE_KEY_DEPTH_MASK;
+            if ((a >> WL_TRIPLE_NODE_FACE_SHIFT) == face && adepth < depth) {
                 if (adepth == 0) {
                     p = st_h[sp - 1] * inv_n;
                     break;
                 }
                 uint ls = logn - (adepth - 1);
-                uint am = (a >> (WL_TRIPLE_KEY_MORTON_SHIFT - 2)) & WL_TRIPLE_KEY_MORTON_MASK;
+                uint am = (a >> WL_TRIPLE_NODE_MORTON_SHIFT) & WL_TRIPLE_KEY_MORTON_MASK;
                 if ((morton >> (2 * ls)) == (am >> (2 * ls))) {
                     uint qx = (morton >> (2 * (ls - 1))) & 1u;
                     uint qy = (morton >> (2 * (ls - 1) + 1)) & 1u;
@@ -156,7 +159,8 @@ __kernel void wl_triple_dot(uint n, uint logn, uint vertices, uint slices, uint 
     }
     for (; a < e; a++) {
         uint key = vis_key[a];
-        uint face = key >> WL_TRIPLE_KEY_FACE_SHIFT, depth = (key >> 2) & 15u, type = key & 3u;
+        uint face = key >> WL_TRIPLE_KEY_FACE_SHIFT, type = key & WL_TRIPLE_KEY_TYPE_MASK;
+        uint depth = (key >> WL_TRIPLE_KEY_NODE_SHIFT) & WL_TRIPLE_KEY_DEPTH_MASK;
         if (face >= WL_FACES || depth > logn || type == 3u) continue;
         uint index = face * nn;
         if (depth > 0) {

@@ -29,14 +29,14 @@ static int next_node(const wl_triple_sparse *const *fn, size_t *at, int count, r
     for (int f = 0; f < count; f++)
         if (at[f] < fn[f]->count && fn[f]->key[at[f]] < kmin) kmin = fn[f]->key[at[f]];
     if (kmin == UINT32_MAX) return 0;
-    uint32_t node = kmin >> 2;
+    uint32_t node = kmin >> WL_TRIPLE_KEY_NODE_SHIFT;
     memset(q, 0, sizeof *q);
     q->face = kmin >> WL_TRIPLE_KEY_FACE_SHIFT;
     q->morton = (kmin >> WL_TRIPLE_KEY_MORTON_SHIFT) & WL_TRIPLE_KEY_MORTON_MASK;
-    q->depth = (kmin >> 2) & 15u;
+    q->depth = node & WL_TRIPLE_KEY_DEPTH_MASK;
     for (int f = 0; f < count; f++)
-        while (at[f] < fn[f]->count && (fn[f]->key[at[f]] >> 2) == node) {
-            unsigned t = fn[f]->key[at[f]] & 3u;
+        while (at[f] < fn[f]->count && (fn[f]->key[at[f]] >> WL_TRIPLE_KEY_NODE_SHIFT) == node) {
+            unsigned t = fn[f]->key[at[f]] & WL_TRIPLE_KEY_TYPE_MASK;
             if (t < 3) q->c[f][t] = fn[f]->value[at[f]];
             at[f]++;
             (*terms)++;

@@ -174,14 +174,15 @@ uint32_t wl_triple_key(unsigned n, uint32_t index)
     unsigned depth = f.h == 0 ? 0 : wl_log2u(f.h) + 1;
     uint32_t m = morton(f.y * f.side, f.x * f.side, wl_log2u(n));
     return ((uint32_t)f.face << WL_TRIPLE_KEY_FACE_SHIFT) | (m << WL_TRIPLE_KEY_MORTON_SHIFT) |
-           ((uint32_t)depth << 2) | f.type;
+           ((uint32_t)depth << WL_TRIPLE_KEY_NODE_SHIFT) | f.type;
 }
 
 uint32_t wl_triple_key_index(unsigned n, uint32_t key)
 {
     unsigned face = key >> WL_TRIPLE_KEY_FACE_SHIFT;
     uint32_t m = (key >> WL_TRIPLE_KEY_MORTON_SHIFT) & WL_TRIPLE_KEY_MORTON_MASK;
-    unsigned depth = (key >> 2) & 15u, type = key & 3u;
+    unsigned depth = (key >> WL_TRIPLE_KEY_NODE_SHIFT) & WL_TRIPLE_KEY_DEPTH_MASK,
+             type = key & WL_TRIPLE_KEY_TYPE_MASK;
     if (depth == 0) return (uint32_t)((size_t)face * n * n);
     unsigned row, col;
     wl_triple_morton_split(m, 9, &row, &col);

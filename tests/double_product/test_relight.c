@@ -560,7 +560,7 @@ static void test_threshold_budget(wl_context ctx)
         wl_transport_release(t);
     }
     g_quant = 0;
-    /* bytes add an error of their own (docs/TRANSPORT.md, "Quantization", has the figures),
+    /* bytes add an error of their own (docs/TRANSPORT.md, "8-bit slabs", has the figures),
      * within 3x the default threshold's */
     printf("quantization error alone (threshold 0): 16-bit %.3g, 8-bit %.3g; at the default "
            "threshold %.3g and %.3g\n", err16[0], err8[0], err16[1], err8[1]);

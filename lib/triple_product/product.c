@@ -229,16 +229,39 @@ static wl_result check_mem(wl_context ctx, const char *fn, const char *what, cl_
     return WL_OK;
 }
 
-wl_result wl_triple_product_mem(wl_context ctx, const wl_triple_device_args *a)
+/* The checks both launches begin with; *none: no vertices, nothing to launch. */
+static wl_result check_args(wl_context ctx, const char *fn, const wl_triple_device_args *a,
+                            int *none)
 {
-    static const char fn[] = "wl_triple_product";
+    *none = 0;
     if (!ctx) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "%s: ctx is NULL", fn);
     if (!a) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: args is NULL", fn);
     WL_CHECK(wl_check_cube_size(ctx, a->n));
-    if (a->vertices == 0) return WL_OK;
+    if (a->vertices == 0) {
+        *none = 1;
+        return WL_OK;
+    }
     if (a->slices == 0)
         return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: %zu vertices but no BRDF slice", fn,
                        a->vertices);
+    return WL_OK;
+}
+
+/* The per-vertex buffers both launches read or write. */
+static wl_result check_vertex_buffers(wl_context ctx, const char *fn,
+                                      const wl_triple_device_args *a)
+{
+    WL_CHECK(check_mem(ctx, fn, "vis_offset", a->vis_offset, a->vertices + 1, sizeof(cl_uint)));
+    WL_CHECK(check_mem(ctx, fn, "vertex_slice", a->vertex_slice, a->vertices, sizeof(cl_uint)));
+    return check_mem(ctx, fn, "out", a->out, a->vertices, sizeof(cl_float));
+}
+
+wl_result wl_triple_product_mem(wl_context ctx, const wl_triple_device_args *a)
+{
+    static const char fn[] = "wl_triple_product";
+    int none;
+    WL_CHECK(check_args(ctx, fn, a, &none));
+    if (none) return WL_OK;
     if (a->vertices >= UINT32_MAX || a->slices >= UINT32_MAX || a->light_count >= UINT32_MAX)
         return wl_fail(ctx, WL_ERROR_UNSUPPORTED,
                        "%s: %zu vertices, %zu slices or %zu lighting terms exceed 32-bit indices",
@@ -246,9 +269,7 @@ wl_result wl_triple_product_mem(wl_context ctx, const wl_triple_device_args *a)
     WL_CHECK(check_mem(ctx, fn, "light_key", a->light_key, a->light_count, sizeof(cl_uint)));
     WL_CHECK(check_mem(ctx, fn, "light_value", a->light_value, a->light_count, sizeof(cl_float)));
     WL_CHECK(check_mem(ctx, fn, "slice_offset", a->slice_offset, a->slices + 1, sizeof(cl_uint)));
-    WL_CHECK(check_mem(ctx, fn, "vis_offset", a->vis_offset, a->vertices + 1, sizeof(cl_uint)));
-    WL_CHECK(check_mem(ctx, fn, "vertex_slice", a->vertex_slice, a->vertices, sizeof(cl_uint)));
-    WL_CHECK(check_mem(ctx, fn, "out", a->out, a->vertices, sizeof(cl_float)));
+    WL_CHECK(check_vertex_buffers(ctx, fn, a));
     /* The term lists' lengths bound every offset the kernel follows (it clamps to them). */
     size_t slice_terms = a->slice_key ? wl_mem_size(a->slice_key) / sizeof(cl_uint) : 0;
     size_t vis_terms = a->vis_key ? wl_mem_size(a->vis_key) / sizeof(cl_uint) : 0;
@@ -279,21 +300,15 @@ wl_result wl_triple_product_mem(wl_context ctx, const wl_triple_device_args *a)
 wl_result wl_triple_dot_mem(wl_context ctx, const wl_triple_device_args *a, cl_mem weights)
 {
     static const char fn[] = "wl_triple_dot";
-    if (!ctx) return wl_fail(NULL, WL_ERROR_INVALID_ARGUMENT, "%s: ctx is NULL", fn);
-    if (!a) return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: args is NULL", fn);
-    WL_CHECK(wl_check_cube_size(ctx, a->n));
-    if (a->vertices == 0) return WL_OK;
-    if (a->slices == 0)
-        return wl_fail(ctx, WL_ERROR_INVALID_ARGUMENT, "%s: %zu vertices but no BRDF slice", fn,
-                       a->vertices);
+    int none;
+    WL_CHECK(check_args(ctx, fn, a, &none));
+    if (none) return WL_OK;
     size_t per = (size_t)WL_FACES * a->n * a->n;
     if (a->vertices >= UINT32_MAX || a->slices > SIZE_MAX / per / sizeof(float))
         return wl_fail(ctx, WL_ERROR_UNSUPPORTED, "%s: %zu vertices or %zu slices too many", fn,
                        a->vertices, a->slices);
     WL_CHECK(check_mem(ctx, fn, "weights", weights, a->slices * per, sizeof(cl_float)));
-    WL_CHECK(check_mem(ctx, fn, "vis_offset", a->vis_offset, a->vertices + 1, sizeof(cl_uint)));
-    WL_CHECK(check_mem(ctx, fn, "vertex_slice", a->vertex_slice, a->vertices, sizeof(cl_uint)));
-    WL_CHECK(check_mem(ctx, fn, "out", a->out, a->vertices, sizeof(cl_float)));
+    WL_CHECK(check_vertex_buffers(ctx, fn, a));
     size_t vis_terms = a->vis_key ? wl_mem_size(a->vis_key) / sizeof(cl_uint) : 0;
     WL_CHECK(check_mem(ctx, fn, "vis_value", a->vis_value, vis_terms, sizeof(cl_float)));
     if (vis_terms >= UINT32_MAX)

@@ -26,8 +26,6 @@ if(_wl_mitsuba)
     COMMAND ${WL_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mitsuba/color.py ${_wl_color_dir})
   set_tests_properties(mitsuba_color_read PROPERTIES LABELS "mitsuba;color"
     FIXTURES_REQUIRED color_inputs ENVIRONMENT "${WL_TEST_ENV}")
-endif()
-if(_wl_mitsuba)
   wl_add_e2e_test(e2e_mitsuba_color SCRIPT e2e_mitsuba_color.cmake LABELS mitsuba color NODATA
     DEFS -DPYTHON=${WL_PYTHON})
 endif()

@@ -120,14 +120,9 @@ typedef struct stored {
 
 static void stored_read(const char *path, stored *out)
 {
-    FILE *f = fopen(path, "rb");
-    CHECK(f != NULL);
-    fseek(f, 0, SEEK_END);
-    size_t size = (size_t)ftell(f);
-    fseek(f, 0, SEEK_SET);
-    uint8_t *b = malloc(size);
-    CHECK(fread(b, 1, size, f) == size);
-    fclose(f);
+    size_t size;
+    uint8_t *b = wl_test_read_file(path, &size);
+    CHECK(b != NULL);
     wl_wlt_view v;
     wl_io_error e;
     CHECK(wl_wlt_parse(b, size, &v, &e) == WL_OK);
@@ -694,14 +689,9 @@ static void test_split(wl_context ctx)
         CHECK_OK(ctx, wl_wlt_writer_add_encoded(w, &c));
         CHECK_OK(ctx, wl_wlt_writer_finish(w));
         if (divisors[d] == 4) { /* the layout follows the rule at its boundaries */
-            FILE *f = fopen(path, "rb");
-            CHECK(f != NULL);
-            fseek(f, 0, SEEK_END);
-            size_t size = (size_t)ftell(f);
-            fseek(f, 0, SEEK_SET);
-            uint8_t *b = malloc(size);
-            CHECK(fread(b, 1, size, f) == size);
-            fclose(f);
+            size_t size;
+            uint8_t *b = wl_test_read_file(path, &size);
+            CHECK(b != NULL);
             wl_wlt_view v;
             wl_io_error e;
             CHECK(wl_wlt_parse(b, size, &v, &e) == WL_OK);

@@ -82,8 +82,6 @@ static inline double wl_test_rand(unsigned long long *state)
     return (double)((x * 2685821657736338717ULL) >> 11) * (1.0 / 9007199254740992.0);
 }
 
-/* The whole file at path (free() it), *size its length; NULL and *size = 0 when it cannot be
- * opened or read whole. */
 /* A transport row shaped like a real one, already times the texel solid angle: a receiver with
  * unit normal nrm, clamped cosine / pi plus gloss x cos^24, cut by a disc occluder of the texels
  * whose direction d has d . occ > occ_cos (a sharp visibility edge). Written as doubles to row_d
@@ -106,6 +104,8 @@ static inline void wl_test_lobe_row(unsigned n, const double nrm[3], const doubl
             }
 }
 
+/* The whole file at path (free() it), *size its length; NULL and *size = 0 when it cannot be
+ * opened or read whole. */
 static inline uint8_t *wl_test_read_file(const char *path, size_t *size)
 {
     *size = 0;

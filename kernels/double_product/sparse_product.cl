@@ -289,8 +289,9 @@ static void wl_apply_batch8(wl_tile tl, __local float *acc, uint P, uint q0, uin
         __local float *pr = acc + 16u * q;
         float16 R = vload16(0, pr), G = vload16(0, pr + P), B = vload16(0, pr + 2u * P);
         for (uint i = 0; i < nb; i++) {
-            __global const char *slab = (__global const char *)(tl.payload + boff[i]);
-            float16 v = convert_float16(vload16(q, slab));
+            /* One aligned 16-byte load (the bytes start on a payload word): as a char16 pointer
+             * clang split it into a 2-byte load, three inserts and an 8-byte load. */
+            float16 v = convert_float16(as_char16(vload4(q, tl.payload + boff[i])));
             R = WL_MAC(R, v, br[i]);
             G = WL_MAC(G, v, bg[i]);
             B = WL_MAC(B, v, bb[i]);

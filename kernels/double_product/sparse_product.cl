@@ -259,17 +259,23 @@ static void wl_ring_prefetch(wl_tile tl, wl_ring *q)
 }
 
 /* Adds the queued dense slabs (nb of them) to the chunks [q0, q1): per chunk three float16
- * accumulators, each slab's 16 halves decoded and multiplied by its light. boff: the slabs'
- * first payload words. */
-static void wl_apply_batch(wl_tile tl, __local float *acc, uint P, uint q0, uint q1, uint nb,
-                           const uint *boff, const float *br, const float *bg, const float *bb)
+ * accumulators, each slab's 16 values converted to floats and multiplied by its light. boff: the
+ * slabs' first payload words. Half slabs (bytes 0): 16 halves a chunk. Byte slabs (bytes 1):
+ * boff is the first byte's word (after the scale), the lights already multiplied by the slab
+ * scales, 16 signed bytes a chunk, converted exactly. Called only through the two wrappers below
+ * with a constant `bytes`, so each inlined copy keeps one load and no branch. */
+static void wl_apply_slabs(wl_tile tl, __local float *acc, uint P, uint q0, uint q1, uint nb,
+                           const uint *boff, const float *br, const float *bg, const float *bb,
+                           const int bytes)
 {
     for (uint q = q0; q < q1; q++) {
         __local float *pr = acc + 16u * q;
         float16 R = vload16(0, pr), G = vload16(0, pr + P), B = vload16(0, pr + 2u * P);
         for (uint i = 0; i < nb; i++) {
-            __global const ushort *slab = (__global const ushort *)(tl.payload + boff[i]);
-            float16 v = wl_load_half16(q, slab);
+            /* Bytes: one aligned 16-byte load (they start on a payload word); as a char16
+             * pointer clang split it into a 2-byte load, three inserts and an 8-byte load. */
+            float16 v = bytes ? convert_float16(as_char16(vload4(q, tl.payload + boff[i])))
+                              : wl_load_half16(q, (__global const ushort *)(tl.payload + boff[i]));
             R = WL_MAC(R, v, br[i]);
             G = WL_MAC(G, v, bg[i]);
             B = WL_MAC(B, v, bb[i]);
@@ -280,26 +286,16 @@ static void wl_apply_batch(wl_tile tl, __local float *acc, uint P, uint q0, uint
     }
 }
 
-/* The same for byte slabs: boff their first byte's word (after the scale), the lights already
- * multiplied by the slab scales; 16 signed bytes per chunk, converted exactly to floats. */
+static void wl_apply_batch(wl_tile tl, __local float *acc, uint P, uint q0, uint q1, uint nb,
+                           const uint *boff, const float *br, const float *bg, const float *bb)
+{
+    wl_apply_slabs(tl, acc, P, q0, q1, nb, boff, br, bg, bb, 0);
+}
+
 static void wl_apply_batch8(wl_tile tl, __local float *acc, uint P, uint q0, uint q1, uint nb,
                             const uint *boff, const float *br, const float *bg, const float *bb)
 {
-    for (uint q = q0; q < q1; q++) {
-        __local float *pr = acc + 16u * q;
-        float16 R = vload16(0, pr), G = vload16(0, pr + P), B = vload16(0, pr + 2u * P);
-        for (uint i = 0; i < nb; i++) {
-            /* One aligned 16-byte load (the bytes start on a payload word): as a char16 pointer
-             * clang split it into a 2-byte load, three inserts and an 8-byte load. */
-            float16 v = convert_float16(as_char16(vload4(q, tl.payload + boff[i])));
-            R = WL_MAC(R, v, br[i]);
-            G = WL_MAC(G, v, bg[i]);
-            B = WL_MAC(B, v, bb[i]);
-        }
-        vstore16(R, 0, pr);
-        vstore16(G, 0, pr + P);
-        vstore16(B, 0, pr + 2u * P);
-    }
+    wl_apply_slabs(tl, acc, P, q0, q1, nb, boff, br, bg, bb, 1);
 }
 
 /* row_end marks (kernels/wl_contract.h): WL_ROW_STRADDLES, the row's pixel has rows in another
